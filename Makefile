@@ -1,0 +1,51 @@
+# AlignADV: every target that needs the virtual environment creates it first, so `make demo` and
+# `make test` work on a fresh clone with nothing installed by hand.
+PYTHON ?= python3.11
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+STAMP  := $(VENV)/.alignadv-installed
+# pytest workers: both cores of the reference machine; override with `make test XDIST=0`.
+XDIST  ?= 2
+
+.PHONY: setup test test-fast lint format bench demo proto clean help
+
+help:  ## list targets
+	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+	# torch first and pinned: the CPU wheel of this machine (a constraint caps the version).
+	$(PIP) install --quiet "torch==2.13.0"
+	$(PIP) install --quiet -e ".[dev]"
+	@touch $(STAMP)
+
+setup: $(STAMP)  ## create .venv and install alignadv with its dev extras
+
+test: $(STAMP)  ## the full test suite (unit, integration, e2e)
+	$(PY) -m pytest -n $(XDIST) --timeout=900 -q
+
+test-fast: $(STAMP)  ## unit tests only
+	$(PY) -m pytest -n $(XDIST) -q tests/unit
+
+lint: $(STAMP)  ## ruff (lint + format check) and mypy on the core
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy alignadv
+
+format: $(STAMP)  ## apply ruff's fixes and formatting
+	$(VENV)/bin/ruff check --fix .
+	$(VENV)/bin/ruff format .
+
+proto: $(STAMP)  ## regenerate alignadv/wire/alignadv_pb2.py from proto/alignadv.proto
+	$(PY) -m alignadv.wire.generate
+
+bench: $(STAMP)  ## benchmarks; JSON results under benchmarks/results/
+	$(PY) -m benchmarks.run
+
+demo: $(STAMP)  ## import the real scenarios, summarise and render them to runs/demo/
+	$(PY) -m alignadv.demo
+
+clean:  ## remove build outputs (keeps .venv)
+	rm -rf runs/ .pytest_cache .mypy_cache .ruff_cache build *.egg-info

@@ -1,0 +1,57 @@
+"""Project exception types: one class per failure kind, all deriving from `AlignADVError`.
+
+Errors are part of the interface (STYLE habit 6): loaders and validators raise these, the CLI maps
+them to a one-line message and a non-zero exit code, services map them to HTTP codes in one place.
+Never raise a bare `ValueError` across a module boundary for bad *input*.
+"""
+
+from __future__ import annotations
+
+
+class AlignADVError(Exception):
+    """Base class of every error the project raises on purpose."""
+
+    exit_code: int = 1
+
+
+class ScenarioValidationError(AlignADVError):
+    """A scenario (or variant) violates its contract; `field` names the offending field."""
+
+    exit_code = 3
+
+    def __init__(self, field: str, message: str) -> None:
+        self.field = field
+        super().__init__(f"{field}: {message}")
+
+
+class UnsafePickleError(AlignADVError):
+    """A pickle asked for a global outside the allow-list (e.g. `os.system`)."""
+
+    exit_code = 4
+
+    def __init__(self, path: str, global_name: str) -> None:
+        self.path = path
+        self.global_name = global_name
+        super().__init__(f"{path}: refused to unpickle forbidden global '{global_name}'")
+
+
+class ScenarioFormatError(AlignADVError):
+    """A scenario file is readable but not in a format we understand (missing keys, bad shapes)."""
+
+    exit_code = 5
+
+    def __init__(self, path: str, message: str) -> None:
+        self.path = path
+        super().__init__(f"{path}: {message}")
+
+
+class DatasetError(AlignADVError):
+    """A dataset directory is missing, incomplete, or does not match its manifest."""
+
+    exit_code = 6
+
+
+class CodecError(AlignADVError):
+    """Bytes could not be decoded into a core type (corrupt or wrong message)."""
+
+    exit_code = 7
