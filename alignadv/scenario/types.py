@@ -155,7 +155,7 @@ class Polylines:
     offsets: NDArray[np.int32]
     ids: tuple[str, ...]
     types: NDArray[np.int16]
-    name: str = "polylines"
+    name: str = field(default="polylines", compare=False)  # only used in error messages
 
     def __post_init__(self) -> None:
         n = self.name
@@ -564,6 +564,8 @@ def scenario_arrays_equal(a: Scenario, b: Scenario, atol: float = 0.0) -> list[s
                 diffs.append(path)
                 return
             for f in dataclasses.fields(x):
+                if not f.compare:
+                    continue
                 walk(getattr(x, f.name), getattr(y, f.name), f"{path}.{f.name}" if path else f.name)
         elif isinstance(x, np.ndarray):
             ok = isinstance(y, np.ndarray) and x.shape == y.shape and x.dtype == y.dtype

@@ -1,0 +1,1 @@
+"""Scenario types, ScenarioNet import/export, procedural synthesis, codec, datasets, rendering."""
