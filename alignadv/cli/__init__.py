@@ -27,21 +27,13 @@ app.command("render")(_render.render)
 
 
 def main() -> None:
-    """Console-script entry point: run the app, turning project errors into one line + exit code."""
+    """Console-script entry point: run the app, turning project errors into one line + exit code.
+
+    Typer/click handle usage errors themselves (exit 2 with a usage message); anything raised as an
+    `AlignADVError` is printed as a single `error: ...` line on stderr with the error's exit code.
+    """
     try:
-        app(standalone_mode=False)
+        app()
     except AlignADVError as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(exc.exit_code)
-    except typer.Abort:
-        typer.echo("aborted", err=True)
-        sys.exit(130)
-    except (typer.BadParameter, typer.Exit) as exc:  # pragma: no cover - typer handles display
-        raise exc
-    except Exception as exc:  # click usage errors come through here in non-standalone mode
-        import click
-
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
-        raise

@@ -1,0 +1,5 @@
+"""`python -m alignadv` is the `alignadv` command."""
+
+from alignadv.cli import main
+
+main()

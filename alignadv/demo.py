@@ -1,0 +1,90 @@
+"""`make demo`: a short end-to-end look at the system on this machine.
+
+Today (foundation stage) it imports the real ScenarioNet scenarios (or, when that folder is absent,
+says so and synthesises a small default set instead), writes them as a dataset, prints the summary
+table and renders every scenario to PNG (and a few to GIF) under `runs/demo/`. Later stages extend
+it with the services and a closed-loop training job. Run: `python -m alignadv.demo [--gifs N]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from rich.console import Console
+
+from alignadv.errors import AlignADVError
+from alignadv.scenario.dataset import write_dataset
+from alignadv.scenario.types import Scenario
+from alignadv.settings import get_settings, resolve_path
+
+console = Console(stderr=True)
+
+
+def _load_scenarios(synth_n: int) -> tuple[list[Scenario], str]:
+    settings = get_settings()
+    real = settings.real_data_dir()
+    if real is not None:
+        from alignadv.scenario.scenarionet import import_scenarionet
+
+        result = import_scenarionet(real)
+        for path, reason in result.refused:
+            console.print(f"[yellow]refused[/] {path}: {reason}")
+        return list(result.scenarios), f"real ScenarioNet scenarios from {real}"
+    console.print(
+        f"[yellow]Real ScenarioNet data not found at {settings.scenarionet_dir}[/] "
+        "(set ALIGNADV_SCENARIONET_DIR to use yours); using synthesised scenarios instead."
+    )
+    from alignadv.scenario.synth.generate import synthesize
+
+    return list(synthesize(synth_n, seed=0)), f"{synth_n} synthesised scenarios (seed 0)"
+
+
+def run(out_dir: Path, gifs: int, synth_n: int) -> dict[str, object]:
+    from alignadv.cli.data_summary import print_summary
+    from alignadv.scenario.render import render_gif, render_scenario
+
+    started = time.perf_counter()
+    scenarios, used = _load_scenarios(synth_n)
+    console.print(f"[bold]Using[/] {used}")
+    dataset = out_dir / "dataset"
+    write_dataset(dataset, scenarios, name="demo", report={"source": used}, overwrite=True)
+    print_summary(dataset)
+    render_dir = out_dir / "render"
+    render_dir.mkdir(parents=True, exist_ok=True)
+    pngs = [render_scenario(s, render_dir / f"{s.id}.png") for s in scenarios]
+    gif_paths = [render_gif(s, render_dir / f"{s.id}.gif") for s in scenarios[:gifs]]
+    return {
+        "used": used,
+        "dataset": dataset,
+        "pngs": pngs,
+        "gifs": gif_paths,
+        "seconds": round(time.perf_counter() - started, 1),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default: <runs_dir>/demo)")
+    parser.add_argument("--gifs", type=int, default=3, help="how many scenarios to animate (default 3)")
+    parser.add_argument("--synth-n", type=int, default=12, help="synthesised scenarios when real data is absent")
+    args = parser.parse_args(argv)
+    out_dir = args.out or resolve_path(get_settings().runs_dir) / "demo"
+    try:
+        report = run(out_dir, args.gifs, args.synth_n)
+    except AlignADVError as exc:
+        console.print(f"[red]error:[/] {exc}")
+        return exc.exit_code
+    console.rule("[bold green]AlignADV demo done")
+    console.print(f"data used:      {report['used']}")
+    console.print(f"dataset:        {report['dataset']}")
+    console.print(f"renders (PNG):  {len(report['pngs'])} in {out_dir / 'render'}")  # type: ignore[arg-type]
+    console.print(f"animations:     {', '.join(str(p) for p in report['gifs'])}")  # type: ignore[attr-defined]
+    console.print(f"took {report['seconds']} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
