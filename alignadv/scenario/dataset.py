@@ -105,7 +105,7 @@ def _entry(s: Scenario, file: str, blob: bytes) -> ManifestEntry:
         num_frames=s.num_frames,
         num_vehicles=int((s.agents.type == AgentType.VEHICLE).sum()),
         num_lanes=len(s.map.lanes),
-        road_family=s.metadata.get("road_family", "real" if s.source != "synthetic" else "unknown"),
+        road_family=s.road_family,
     )
 
 

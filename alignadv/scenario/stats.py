@@ -41,8 +41,8 @@ NEAR_PATH_RADIUS_M: float = 20.0
 TIE_RESOLUTION_M: float = 1e-3
 """Metres: path distances equal after rounding to this resolution are ties (broken by time)."""
 
-_CHUNK_ELEMENTS = 1 << 21
-"""Points x segments evaluated per block in `point_polyline_distance` (bounds memory to ~50 MB)."""
+_CHUNK_ELEMENTS = 1 << 20
+"""Points x segments evaluated per block in `point_polyline_distance` (bounds temporaries to ~8 MB each)."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -62,16 +62,19 @@ def point_polyline_distance(points: NDArray[Any], polyline: NDArray[Any]) -> NDA
         return np.full(len(pts), np.inf)
     if len(line) == 1:
         return np.linalg.norm(pts - line[0], axis=1)
-    start, seg = line[:-1], np.diff(line, axis=0)  # [K-1, 2]
-    seg_len2 = np.einsum("kd,kd->k", seg, seg)
+    ax, ay = line[:-1, 0], line[:-1, 1]  # segment starts [K-1]
+    dx, dy = np.diff(line[:, 0]), np.diff(line[:, 1])  # segment vectors [K-1]
+    seg_len2 = dx * dx + dy * dy
     inv_len2 = np.divide(1.0, seg_len2, out=np.zeros_like(seg_len2), where=seg_len2 > 0.0)
     out = np.empty(len(pts))
-    step = max(1, _CHUNK_ELEMENTS // len(seg))
-    for lo in range(0, len(pts), step):  # blocks of points, not frames: bounds the [P, K] temporaries
-        rel = pts[lo : lo + step, None, :] - start[None]  # [p, K-1, 2]
-        t = np.clip(np.einsum("pkd,kd->pk", rel, seg) * inv_len2, 0.0, 1.0)
-        diff = rel - t[..., None] * seg
-        out[lo : lo + step] = np.sqrt(np.einsum("pkd,pkd->pk", diff, diff).min(axis=1))
+    step = max(1, _CHUNK_ELEMENTS // len(dx))
+    for lo in range(0, len(pts), step):  # blocks of points, not frames: bounds the [p, K-1] temporaries
+        rx = pts[lo : lo + step, 0:1] - ax  # [p, K-1]
+        ry = pts[lo : lo + step, 1:2] - ay
+        t = np.clip((rx * dx + ry * dy) * inv_len2, 0.0, 1.0)  # projection onto each segment
+        rx -= t * dx
+        ry -= t * dy
+        out[lo : lo + step] = np.sqrt((rx * rx + ry * ry).min(axis=1))
     return out
 
 
@@ -180,7 +183,7 @@ class InteractionStats:
     sdc_path_length_m:           summed displacement between consecutive valid SDC frames (whole log).
     sdc_mean_speed_mps / max:    |velocity| of the SDC over its valid frames, m/s.
     duration_s:                  (T - 1) * dt.
-    road_family:                 metadata["road_family"], "real" when absent.
+    road_family:                 Scenario.road_family (metadata, else "real" / "unknown" for synthetic).
     """
 
     scenario_id: str
@@ -256,7 +259,7 @@ def interaction_stats(s: Scenario) -> InteractionStats:
     return InteractionStats(
         scenario_id=s.id,
         source=s.source,
-        road_family=str(s.metadata.get("road_family", "real")),
+        road_family=s.road_family,
         num_frames=s.num_frames,
         duration_s=float(s.duration),
         num_agents=s.num_agents,

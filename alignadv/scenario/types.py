@@ -151,10 +151,10 @@ class Polylines:
     types:   int16[L], a per-family enum (LaneType, RoadLineType, RoadEdgeType, AreaType).
     """
 
-    points: NDArray[np.float32]
-    offsets: NDArray[np.int32]
+    points: NDArray[Any]
+    offsets: NDArray[Any]
     ids: tuple[str, ...]
-    types: NDArray[np.int16]
+    types: NDArray[Any]
     name: str = field(default="polylines", compare=False)  # only used in error messages
 
     def __post_init__(self) -> None:
@@ -221,15 +221,15 @@ class RoadMap:
     """
 
     lanes: Polylines
-    lane_width: NDArray[np.float32]
-    lane_speed_limit: NDArray[np.float32]
-    lane_successors: NDArray[np.int32]
-    lane_neighbors: NDArray[np.int32]
+    lane_width: NDArray[Any]
+    lane_speed_limit: NDArray[Any]
+    lane_successors: NDArray[Any]
+    lane_neighbors: NDArray[Any]
     lane_outlines: Polylines
     road_lines: Polylines
     road_edges: Polylines
     areas: Polylines
-    stop_signs: NDArray[np.float32]
+    stop_signs: NDArray[Any]
 
     def __post_init__(self) -> None:
         num = len(self.lanes)
@@ -273,9 +273,9 @@ class TrafficLights:
     """
 
     ids: tuple[str, ...]
-    lane_index: NDArray[np.int32]
-    stop_point: NDArray[np.float32]
-    state: NDArray[np.int8]
+    lane_index: NDArray[Any]
+    stop_point: NDArray[Any]
+    state: NDArray[Any]
 
     def __post_init__(self) -> None:
         _set(self, "ids", tuple(str(i) for i in self.ids))
@@ -315,12 +315,12 @@ class Agents:
     """
 
     ids: tuple[str, ...]
-    type: NDArray[np.int8]
-    position: NDArray[np.float32]
-    heading: NDArray[np.float32]
-    velocity: NDArray[np.float32]
-    size: NDArray[np.float32]
-    valid: NDArray[np.bool_]
+    type: NDArray[Any]
+    position: NDArray[Any]
+    heading: NDArray[Any]
+    velocity: NDArray[Any]
+    size: NDArray[Any]
+    valid: NDArray[Any]
 
     def __post_init__(self) -> None:
         _set(self, "ids", tuple(str(i) for i in self.ids))
@@ -382,9 +382,9 @@ class Scenario:
     current_index: int
     map: RoadMap
     traffic_lights: TrafficLights
-    route: NDArray[np.float32]
+    route: NDArray[Any]
     objects_of_interest: tuple[int, ...] = ()
-    origin: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    origin: NDArray[Any] = field(default_factory=lambda: np.zeros(2))
     dt: float = DT
     metadata: Mapping[str, str] = field(default_factory=dict)
 
@@ -433,6 +433,11 @@ class Scenario:
     def duration(self) -> float:
         """Seconds covered by the log, (T - 1) * dt."""
         return (self.num_frames - 1) * self.dt
+
+    @property
+    def road_family(self) -> str:
+        """metadata["road_family"]; "real" for recorded logs without one, "unknown" for synthetic."""
+        return self.metadata.get("road_family", "unknown" if self.source == "synthetic" else "real")
 
     @property
     def sdc_id(self) -> str:
@@ -488,9 +493,9 @@ class AdversarialVariant:
     base_id: str
     adversary_id: str
     start_index: int
-    position: NDArray[np.float32]
-    heading: NDArray[np.float32]
-    velocity: NDArray[np.float32]
+    position: NDArray[Any]
+    heading: NDArray[Any]
+    velocity: NDArray[Any]
     score: float = 0.0
     verdict: Verdict | None = None
     generator_version: str = ""

@@ -106,10 +106,9 @@ def scenario_from_pb(msg: pb.Scenario) -> Scenario:
         ids=tuple(msg.agents.ids),
         **{name: _array_from_pb(getattr(msg.agents, name), f"agents.{name}") for name in _AGENT_ARRAYS},
     )
-    road_map = RoadMap(
-        **{name: _polylines_from_pb(getattr(msg.map, name), f"map.{name}") for name in _MAP_POLYLINES},
-        **{name: _array_from_pb(getattr(msg.map, name), f"map.{name}") for name in _MAP_ARRAYS},
-    )
+    fields: dict[str, Any] = {n: _polylines_from_pb(getattr(msg.map, n), f"map.{n}") for n in _MAP_POLYLINES}
+    fields.update({n: _array_from_pb(getattr(msg.map, n), f"map.{n}") for n in _MAP_ARRAYS})
+    road_map = RoadMap(**fields)
     tl = msg.traffic_lights
     lights = TrafficLights(
         ids=tuple(tl.ids),
