@@ -34,15 +34,15 @@ def _numpy_multiarray(name: str) -> Any:
 
 _BUILTINS = ("int", "float", "str", "list", "dict", "tuple", "set", "frozenset", "bool", "complex", "bytes")
 
+_MULTIARRAY = ("numpy.core.multiarray", "numpy._core.multiarray")
+
 ALLOWED_GLOBALS: dict[tuple[str, str], Any] = {
-    **{(mod, "_reconstruct"): _numpy_multiarray("_reconstruct") for mod in ("numpy.core.multiarray", "numpy._core.multiarray")},
-    **{(mod, "scalar"): _numpy_multiarray("scalar") for mod in ("numpy.core.multiarray", "numpy._core.multiarray")},
+    **{(mod, name): _numpy_multiarray(name) for mod in _MULTIARRAY for name in ("_reconstruct", "scalar")},
     ("numpy", "ndarray"): np.ndarray,
     ("numpy", "dtype"): np.dtype,
     ("collections", "defaultdict"): collections.defaultdict,
     ("collections", "OrderedDict"): collections.OrderedDict,
     **{("builtins", name): getattr(builtins, name) for name in _BUILTINS},
-    ("__builtin__", "set"): set,  # protocol-2 pickles written by Python 2 tools name the module this way
     ("metadrive.scenario.scenario_description", "ScenarioDescription"): dict,
 }
 """(module, name) -> the object `find_class` returns; everything else is refused."""
@@ -56,6 +56,8 @@ class RestrictedUnpickler(pickle.Unpickler):
         self.path = path
 
     def find_class(self, module: str, name: str) -> Any:
+        if module == "__builtin__":  # protocol 0-2 pickles from Python 2 tools name builtins this way
+            module = "builtins"
         try:
             return ALLOWED_GLOBALS[(module, name)]
         except KeyError:
