@@ -19,6 +19,7 @@ module never reads pickles; it writes only inside `out_dir`.
 
 from __future__ import annotations
 
+import json
 import os
 import pickle
 from collections.abc import Iterable
@@ -85,6 +86,7 @@ def _xyz(points: NDArray[np.floating], origin: NDArray[np.float64]) -> NDArray[n
 def _tracks(s: Scenario) -> dict[str, Any]:
     a, frames, origin = s.agents, s.num_frames, s.origin
     tracks: dict[str, Any] = {}
+    object_kinds = json.loads(s.metadata.get("object_kinds", "{}"))
     for i, tid in enumerate(a.ids):
         valid = a.valid[i]
         position = _xyz(a.position[i], origin)
@@ -100,6 +102,8 @@ def _tracks(s: Scenario) -> dict[str, Any]:
             "valid": valid.astype(bool).copy(),
         }
         kind = AGENT_TYPE_NAMES.get(int(a.type[i]), "OTHER")
+        if a.type[i] == AgentType.OTHER:
+            kind = object_kinds.get(tid, kind)  # cones and barriers keep their ScenarioNet kind
         meta = {"track_length": frames, "type": kind, "object_id": tid, "dataset": s.source}
         tracks[tid] = {"type": kind, "state": state, "metadata": meta}
     return tracks

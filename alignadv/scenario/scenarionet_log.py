@@ -16,6 +16,7 @@ needs them); `scenarionet.py` cuts, re-centres and zeroes them into `Scenario`s.
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -43,6 +44,10 @@ RESAMPLE_TOLERANCE_S: float = 1e-3
 """Logs whose median time step differs from DT by more than this (seconds) are resampled."""
 ALIGNADV_METADATA_KEY = "alignadv_metadata"
 """ScenarioNet metadata key under which our exporter stores `Scenario.metadata` (restored on import)."""
+
+STATIC_OBJECT_KINDS = frozenset({"TRAFFIC_CONE", "TRAFFIC_BARRIER", "TRAFFIC_OBJECT"})
+"""Source track types that become AgentType.OTHER; the exact kind is kept in metadata["object_kinds"]
+(JSON id -> kind) so the exporter writes it back (MetaDrive only spawns cones and barriers by name)."""
 
 TRACK_TYPES: dict[str, AgentType] = {
     "VEHICLE": AgentType.VEHICLE,
@@ -150,13 +155,17 @@ def _parse_tracks(tracks: Mapping[Any, Any], frames: int, path: str) -> dict[str
     if not isinstance(tracks, Mapping) or not tracks:
         raise ScenarioFormatError(path, "tracks is empty or not a dict")
     ids, types, pos, head, vel, boxes, valid = [], [], [], [], [], [], []
+    kinds: dict[str, str] = {}
     for key, track in tracks.items():
         tid = str(key)
         state = track.get("state") if isinstance(track, Mapping) else None
         if not isinstance(state, Mapping):
             raise ScenarioFormatError(path, f"track {tid}: no state dict")
         ids.append(tid)
-        types.append(TRACK_TYPES.get(str(track.get("type", "")), AgentType.OTHER))
+        raw_type = str(track.get("type", ""))
+        types.append(TRACK_TYPES.get(raw_type, AgentType.OTHER))
+        if raw_type in STATIC_OBJECT_KINDS:
+            kinds[tid] = raw_type
         valid.append(_frames(state, "valid", frames, 1, path, tid)[:, 0] != 0)
         boxes.append(_box(state, frames, path, tid))
         pos.append(_frames(state, "position", frames, 2, path, tid))
@@ -174,6 +183,7 @@ def _parse_tracks(tracks: Mapping[Any, Any], frames: int, path: str) -> dict[str
         "types": np.asarray(types, dtype=np.int8),
         "size": size.astype(np.float32),
         "valid": mask,
+        "object_kinds": kinds,
         **stacked,
     }
 
@@ -341,7 +351,9 @@ def parse_source_log(raw: Mapping[str, Any], path: str) -> SourceLog:
     sdc, interest = _sdc_and_interest(metadata, arrays["ids"], path)
     if arrays["size"][sdc, 0] < arrays["size"][sdc, 1]:  # nuScenes ego box is stored as width x length
         arrays["size"][sdc, :2] = arrays["size"][sdc, 1::-1].copy()
+    kinds = arrays.pop("object_kinds")
     extra = {
+        **({"object_kinds": json.dumps(kinds, sort_keys=True)} if kinds else {}),
         "source_current_time_index": source_current,
         "source_frames": frames,
         "dropped_lane_refs": road.dropped_lane_refs,

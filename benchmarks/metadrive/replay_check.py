@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import io
 import json
 import logging
@@ -45,7 +46,7 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 SUMMARY_FILE = "dataset_summary.pkl"
 MAPPING_FILE = "dataset_mapping.pkl"
@@ -68,8 +69,19 @@ def _allowed_global(module: str, name: str) -> Any:
         return getattr(np, name)
     if module == "collections" and name in ("defaultdict", "OrderedDict"):
         return getattr(collections, name)
-    if module == "builtins" and name in ("int", "float", "str", "bool", "list", "dict", "set", "tuple",
-                                         "frozenset", "complex", "bytes"):
+    if module == "builtins" and name in (
+        "int",
+        "float",
+        "str",
+        "bool",
+        "list",
+        "dict",
+        "set",
+        "tuple",
+        "frozenset",
+        "complex",
+        "bytes",
+    ):
         return getattr(__import__("builtins"), name)
     if module == "metadrive.scenario.scenario_description" and name == "ScenarioDescription":
         return dict
@@ -77,7 +89,7 @@ def _allowed_global(module: str, name: str) -> Any:
 
 
 class RestrictedUnpickler(pickle.Unpickler):
-    def find_class(self, module: str, name: str) -> Any:  # noqa: D401
+    def find_class(self, module: str, name: str) -> Any:
         return _allowed_global(module, name)
 
 
@@ -219,8 +231,9 @@ def prepare(files: list[tuple[str, Path]], tmp: Path, do_split: bool) -> tuple[l
                 pickle.dump(sc, f, protocol=4)
         else:
             os.symlink(os.path.abspath(path), dst)
-        rec.update(md_name=md_name, split_size_tracks=n_split, T_file=int(sc.get("length", -1)),
-                   id_file=str(sc.get("id", "")))
+        rec.update(
+            md_name=md_name, split_size_tracks=n_split, T_file=int(sc.get("length", -1)), id_file=str(sc.get("id", ""))
+        )
         entries.append(rec)
     summary = {e["md_name"]: {} for e in entries}
     mapping = {e["md_name"]: "" for e in entries}
@@ -261,13 +274,68 @@ def _f(x: Any) -> Any:
     return x
 
 
+class WarningCounter(logging.Handler):
+    """Counts MetaDrive's log records (e.g. traffic-light warnings) instead of printing them."""
+
+    def __init__(self) -> None:
+        super().__init__(level=logging.WARNING)
+        self.counts: collections.Counter[str] = collections.Counter()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            msg = record.getMessage()
+        except Exception:
+            msg = str(record.msg)
+        self.counts[f"{record.levelname}: {msg}"[:200]] += 1
+
+    def take(self) -> dict[str, int]:
+        out = dict(self.counts)
+        self.counts.clear()
+        return out
+
+
+WARNINGS = WarningCounter()
+
+
+def install_warning_counter(verbose: bool) -> None:
+    root = logging.getLogger()
+    if not verbose:
+        for h in list(root.handlers):
+            root.removeHandler(h)
+    root.addHandler(WARNINGS)
+    logging.lastResort = None  # type: ignore[assignment]
+
+
+def scenario_content(env: Any, sc: dict) -> dict[str, Any]:
+    """What MetaDrive made of the scenario at reset: track types, objects spawned, lanes and lights built."""
+    out: dict[str, Any] = {
+        "track_types": dict(sorted(collections.Counter(str(t.get("type")) for t in sc["tracks"].values()).items())),
+        "n_dynamic_map_states": len(sc.get("dynamic_map_states", {})),
+        "map_feature_types": dict(
+            sorted(collections.Counter(str(f.get("type")) for f in sc["map_features"].values()).items())
+        ),
+    }
+    tm = env.engine.managers.get("traffic_manager")
+    if tm is not None:
+        spawned = collections.Counter(type(o).__name__ for o in tm.spawned_objects.values())
+        out["spawned_at_reset"] = dict(sorted(spawned.items()))
+    lm = env.engine.managers.get("light_manager")
+    if lm is not None:
+        out["lights_at_reset"] = len(lm.spawned_objects)
+    with contextlib.suppress(Exception):
+        out["lanes_built"] = len(env.engine.current_map.road_network.graph)
+    return out
+
+
 def run_episode(env, seed: int, mode: str, action: list[float], cap: str | int, rng: np.random.Generator) -> dict:
+    WARNINGS.take()
     t0 = time.perf_counter()
     obs, _ = env.reset(seed=seed)
     reset_s = time.perf_counter() - t0
     dm = env.engine.data_manager
     sc = dm.current_scenario
     T = int(dm.current_scenario_length)
+    content = scenario_content(env, sc)
     sdc = sc["metadata"]["sdc_id"]
     st = sc["tracks"][sdc]["state"]
     valid = np.asarray(st["valid"]).astype(bool).reshape(-1)
@@ -294,8 +362,16 @@ def run_episode(env, seed: int, mode: str, action: list[float], cap: str | int, 
         steps += 1
         rew += float(r)
         cost += float(info.get("cost", 0.0))
-        for k in ("crash_vehicle", "crash_object", "crash_human", "crash_building", "crash_sidewalk", "crash",
-                  "out_of_road", "arrive_dest"):
+        for k in (
+            "crash_vehicle",
+            "crash_object",
+            "crash_human",
+            "crash_building",
+            "crash_sidewalk",
+            "crash",
+            "out_of_road",
+            "arrive_dest",
+        ):
             agg[k] += int(bool(info.get(k, False)))
         if terminated or truncated:
             break
@@ -327,8 +403,9 @@ def run_episode(env, seed: int, mode: str, action: list[float], cap: str | int, 
         "crash_object": bool(agg["crash_object"]),
         "crash_human": bool(agg["crash_human"]),
         "crash_any_info": bool(agg["crash"]),
-        "crash_steps": {k: int(agg[k]) for k in ("crash_vehicle", "crash_object", "crash_human", "crash_building",
-                                                 "crash_sidewalk")},
+        "crash_steps": {
+            k: int(agg[k]) for k in ("crash_vehicle", "crash_object", "crash_human", "crash_building", "crash_sidewalk")
+        },
         "out_of_road": bool(info.get("out_of_road", False)),
         "out_of_road_any": bool(agg["out_of_road"]),
         "arrive_dest": bool(info.get("arrive_dest", False)),
@@ -339,22 +416,60 @@ def run_episode(env, seed: int, mode: str, action: list[float], cap: str | int, 
         "reset_s": _f(reset_s),
         "step_s": _f(step_s),
         "obs_dim": int(np.asarray(obs).reshape(-1).shape[0]),
+        # The ego's engine / brake forces are sampled per episode seed (VehicleParameterSpace.BASE_VEHICLE:
+        # max_engine_force in [750, 850], max_brake_force in [80, 180]); they matter when the ego is driven.
+        "seed": int(seed),
+        "ego_max_engine_force": _f(env.agent.config["max_engine_force"]),
+        "ego_max_brake_force": _f(env.agent.config["max_brake_force"]),
+        "log_warnings": WARNINGS.take(),
+        "content": content,
     }
 
 
-def run_mode(data_dir: str, entries: list[dict], mode: str, action: list[float], cap: str | int,
-             seed: int) -> tuple[list[dict], dict]:
+def isolated_dataset(entry: dict, root: Path) -> str:
+    """A one-scenario dataset for --isolate: a link to the prepared file in root's parent (the temp dataset)."""
+    d = root / f"iso_{entry['md_name'][:-4]}"
+    if not d.exists():
+        d.mkdir(parents=True)
+        src = root.parent / entry["md_name"]
+        os.symlink(os.path.realpath(src), d / entry["md_name"])
+        with open(d / SUMMARY_FILE, "wb") as f:
+            pickle.dump({entry["md_name"]: {}}, f, protocol=4)
+        with open(d / MAPPING_FILE, "wb") as f:
+            pickle.dump({entry["md_name"]: ""}, f, protocol=4)
+    return str(d)
+
+
+def run_mode(
+    data_dir: str,
+    entries: list[dict],
+    mode: str,
+    action: list[float],
+    cap: str | int,
+    seed: int,
+    repeat: int = 1,
+    isolate_root: Path | None = None,
+) -> tuple[list[dict], dict]:
+    """Run every entry once per repeat. Scenario i is env.reset(seed=i) in one shared env, or, with
+    isolate_root, reset(seed=0) in its own one-scenario env (order- and composition-independent)."""
     rng = np.random.default_rng(seed)
     results: list[dict] = []
     env = None
     total_steps, total_step_s, total_reset_s = 0, 0.0, 0.0
     t_env0 = time.perf_counter()
-    for i, e in enumerate(entries):
+    for rep, (i, e) in ((r, ie) for r in range(repeat) for ie in enumerate(entries)):
+        if isolate_root is not None and env is not None:
+            env.close()
+            env = None
         if env is None:
-            env = make_env(data_dir, len(entries), mode)
+            if isolate_root is not None:
+                env = make_env(isolated_dataset(e, isolate_root), 1, mode)
+            else:
+                env = make_env(data_dir, len(entries), mode)
         try:
-            rec = run_episode(env, i, mode, action, cap, rng)
+            rec = run_episode(env, 0 if isolate_root is not None else i, mode, action, cap, rng)
             rec["file"] = e["file"]
+            rec["repeat"] = rep
             rec["ok"] = True
             total_steps += rec["steps"]
             total_step_s += rec["step_s"]
@@ -362,12 +477,18 @@ def run_mode(data_dir: str, entries: list[dict], mode: str, action: list[float],
         except Exception as exc:
             tb = traceback.extract_tb(exc.__traceback__)
             where = [f"{Path(fr.filename).name}:{fr.lineno} {fr.name}" for fr in tb[-4:]]
-            rec = {"file": e["file"], "ok": False, "error": f"{type(exc).__name__}: {exc}", "where": where,
-                   "id": e.get("id_file", ""), "T": e.get("T_file")}
-            try:
+            rec = {
+                "file": e["file"],
+                "ok": False,
+                "error": f"{type(exc).__name__}: {exc}",
+                "where": where,
+                "id": e.get("id_file", ""),
+                "T": e.get("T_file"),
+                "repeat": rep,
+                "log_warnings": WARNINGS.take(),
+            }
+            with contextlib.suppress(Exception):
                 env.close()
-            except Exception:
-                pass
             env = None  # a failed reset can leave the engine half-built: start a fresh env
         results.append(rec)
     if env is not None:
@@ -382,8 +503,14 @@ def run_mode(data_dir: str, entries: list[dict], mode: str, action: list[float],
         "steps_per_s_incl_reset": (total_steps / (total_step_s + total_reset_s)) if total_step_s else None,
         "wall_s_incl_env_create": time.perf_counter() - t_env0,
         "mean_episode_len": (total_steps / max(1, sum(r["ok"] for r in results))),
+        "mean_reset_s": (total_reset_s / max(1, sum(r["ok"] for r in results))),
+        "repeat": repeat,
     }
     return results, agg
+
+
+def _crash_label(r: dict) -> str:
+    return "veh" if r["crash_vehicle"] else ("obj" if r["crash_object"] else "no")
 
 
 def versions() -> dict[str, str]:
@@ -400,24 +527,52 @@ def versions() -> dict[str, str]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--data", action="append", required=True, type=Path,
-                    help="folder of ScenarioNet *.pkl, or a ScenarioNet dataset (repeatable)")
+    ap.add_argument(
+        "--data",
+        action="append",
+        required=True,
+        type=Path,
+        help="folder of ScenarioNet *.pkl, or a ScenarioNet dataset (repeatable)",
+    )
     ap.add_argument("--out", required=True, type=Path, help="results JSON")
-    ap.add_argument("--mode", choices=("replay", "const", "random", "both"), default="replay",
-                    help="replay: ReplayEgoCarPolicy; const: constant action; random: uniform actions; "
-                         "both: replay then const")
+    ap.add_argument(
+        "--mode",
+        choices=("replay", "const", "random", "both"),
+        default="replay",
+        help="replay: ReplayEgoCarPolicy; const: constant action; random: uniform actions; both: replay then const",
+    )
     ap.add_argument("--const-action", nargs=2, type=float, default=[0.0, 0.5], metavar=("STEER", "THROTTLE"))
-    ap.add_argument("--steps-cap", default="log",
-                    help="'log' (default): stop at T-1 steps (last logged frame) if not done; 'none': run until "
-                         "MetaDrive's done only; or an integer step cap")
-    ap.add_argument("--split-size", action="store_true",
-                    help="layout-C fix: add length/width/height from state['size'] (written to a temp copy)")
+    ap.add_argument(
+        "--steps-cap",
+        default="log",
+        help="'log' (default): stop at T-1 steps (last logged frame) if not done; 'none': run until "
+        "MetaDrive's done only; or an integer step cap",
+    )
+    ap.add_argument(
+        "--split-size",
+        action="store_true",
+        help="layout-C fix: add length/width/height from state['size'] (written to a temp copy)",
+    )
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="run the whole list this many times (throughput runs; rows carry 'repeat')",
+    )
     ap.add_argument("--seed", type=int, default=0, help="RNG seed for --mode random")
+    ap.add_argument(
+        "--isolate",
+        action="store_true",
+        help="run each scenario alone (its own env, num_scenarios=1, seed 0) so results do not depend on the "
+        "other files or their order; the default shares one env with seed = index, as the reference note did",
+    )
+    ap.add_argument("--verbose", action="store_true", help="print MetaDrive's log warnings (default: count them)")
     ap.add_argument("--keep-temp", action="store_true", help="keep the temporary dataset folder")
     args = ap.parse_args(argv)
     cap: str | int = args.steps_cap if args.steps_cap in ("log", "none") else int(args.steps_cap)
 
     patch_info = patch_metadrive()
+    install_warning_counter(args.verbose)
     modes = ["replay", "const"] if args.mode == "both" else [args.mode]
     out: dict[str, Any] = {
         "tool": "benchmarks/metadrive/replay_check.py",
@@ -426,11 +581,19 @@ def main(argv: list[str] | None = None) -> int:
         "cpu_count": os.cpu_count(),
         "loadavg_start": list(os.getloadavg()),
         "config": {
-            "overrides": ["data_directory", "num_scenarios", "use_render=False", "log_level=ERROR",
-                          "agent_policy=ReplayEgoCarPolicy (replay mode only)"],
+            "overrides": [
+                "data_directory",
+                "num_scenarios",
+                "use_render=False",
+                "log_level=ERROR",
+                "agent_policy=ReplayEgoCarPolicy (replay mode only)",
+            ],
             "const_action": args.const_action,
             "steps_cap": cap,
             "split_size": args.split_size,
+            "repeat": args.repeat,
+            "seed": args.seed,
+            "isolate": args.isolate,
         },
         **patch_info,
         "datasets": [],
@@ -443,19 +606,48 @@ def main(argv: list[str] | None = None) -> int:
             dinfo["load_failures"] = failures
             dinfo["files"] = entries
             dinfo["modes"] = {}
+            # A ScenarioNet dataset that MetaDrive's reader accepts, where every file loads and nothing
+            # was rewritten, is run in place (so its own summary and mapping are what ScenarioEnv uses);
+            # anything else runs from the temporary folder of links / rewritten copies.
+            direct = (
+                dinfo["layout"] == "scenarionet_dataset"
+                and dinfo.get("metadrive_read_dataset_summary") == "ok"
+                and not failures
+                and not any(e["split_size_tracks"] for e in entries)
+                and [e["md_name"] for e in entries] == [n for n, _ in files]
+            )
+            run_dir = str(data_dir) if direct else str(tmp)
+            dinfo["data_directory_used"] = "in place" if direct else "temporary dataset (links / rewritten copies)"
             for mode in modes:
                 if not entries:
                     break
-                res, agg = run_mode(str(tmp), entries, mode, args.const_action, cap, args.seed)
+                res, agg = run_mode(
+                    run_dir,
+                    entries,
+                    mode,
+                    args.const_action,
+                    cap,
+                    args.seed,
+                    args.repeat,
+                    isolate_root=(tmp / "isolated") if args.isolate else None,
+                )
                 dinfo["modes"][mode] = {"episodes": res, "aggregate": agg}
-                print(f"[{data_dir.name}] {mode}: {agg['episodes_ok']} ok, {agg['episodes_failed']} failed, "
-                      f"{agg['steps_per_s_env_step'] or 0:.1f} steps/s (env.step), "
-                      f"{agg['steps_per_s_incl_reset'] or 0:.1f} incl. resets", file=sys.stderr)
+                print(
+                    f"[{data_dir.name}] {mode}: {agg['episodes_ok']} ok, {agg['episodes_failed']} failed, "
+                    f"{agg['steps_per_s_env_step'] or 0:.1f} steps/s (env.step), "
+                    f"{agg['steps_per_s_incl_reset'] or 0:.1f} incl. resets",
+                    file=sys.stderr,
+                )
                 for r in res:
+                    if r.get("repeat", 0) > 0:
+                        continue
                     if r["ok"]:
-                        print(f"  {r['id']:>20} T={r['T']:3d} steps={r['steps']:3d} {r['end']:>11} "
-                              f"rc={r['route_completion']:.3f} crash={'veh' if r['crash_vehicle'] else ('obj' if r['crash_object'] else 'no')} "
-                              f"oor={'yes' if r['out_of_road'] else 'no'} d_end={r['d_end']:.1f}", file=sys.stderr)
+                        print(
+                            f"  {r['id']:>20} T={r['T']:3d} steps={r['steps']:3d} {r['end']:>11} "
+                            f"rc={r['route_completion']:.3f} crash={_crash_label(r)} "
+                            f"oor={'yes' if r['out_of_road'] else 'no'} d_end={r['d_end']:.1f}",
+                            file=sys.stderr,
+                        )
                     else:
                         print(f"  {Path(r['file']).name}: FAILED {r['error']}", file=sys.stderr)
         finally:
@@ -467,8 +659,10 @@ def main(argv: list[str] | None = None) -> int:
     out["loadavg_end"] = list(os.getloadavg())
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1, default=_f) + "\n")
-    n_fail = sum(len(d["load_failures"]) + sum(m["aggregate"]["episodes_failed"] for m in d["modes"].values())
-                 for d in out["datasets"])
+    n_fail = sum(
+        len(d["load_failures"]) + sum(m["aggregate"]["episodes_failed"] for m in d["modes"].values())
+        for d in out["datasets"]
+    )
     print(f"wrote {args.out} ({n_fail} failures)", file=sys.stderr)
     return 0
 

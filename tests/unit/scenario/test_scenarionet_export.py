@@ -288,3 +288,14 @@ def test_real_export_keeps_source_dtypes_and_lights(real_files: list[Path]) -> N
     np.testing.assert_allclose(
         sd["tracks"][sdc]["state"]["position"][:, :2], raw["tracks"][sdc]["state"]["position"][:, :2]
     )
+
+
+@pytest.mark.realdata
+def test_static_object_kinds_survive_export(real_data_dir: Path) -> None:
+    """MetaDrive spawns static objects only as TRAFFIC_CONE / TRAFFIC_BARRIER: the kind must survive."""
+    path = next(real_data_dir.rglob("*scene-0061.pkl"))
+    source = restricted_load(path)
+    want = sorted(str(t["type"]) for t in source["tracks"].values() if t["type"].startswith("TRAFFIC_"))
+    exported = scenario_to_scenarionet(read_scenarionet_file(path))
+    got = sorted(str(t["type"]) for t in exported["tracks"].values() if t["type"].startswith("TRAFFIC_"))
+    assert got == want and {"TRAFFIC_CONE", "TRAFFIC_BARRIER"} <= set(got)
