@@ -1,0 +1,179 @@
+"""Simulator constants: MetaDrive ScenarioEnv defaults and the ego vehicle's physical limits.
+
+Every number the simulator uses lives here, with its unit, as a frozen dataclass (STYLE habit 4).
+Defaults reproduce MetaDrive 0.4.3 `ScenarioEnv` (`SCENARIO_ENV_CONFIG`, `BaseVehicle`,
+`DefaultVehicle`, `TrajectoryNavigation`; see `shared/reference/METADRIVE_SCENARIOENV.md`), so a
+reward, a cost or a verdict computed here means what ScenarioEnv's means. This module must never
+import MetaDrive or read the environment.
+
+Ego vehicle: MetaDrive's `DefaultVehicle` drives a Bullet raycast vehicle; we drive a kinematic
+bicycle referenced at the box centre (MetaDrive's chassis centre), with the action mapped so that
+its step response matches the DefaultVehicle's, measured in MetaDrive 0.4.3 (ScenarioEnv, no
+traffic, flat ground; engine/brake forces are drawn per vehicle from BoxSpace(750, 850) N and
+BoxSpace(80, 180) N·s, we use the means):
+
+| quantity     | MetaDrive source                     | measured (MetaDrive 0.4.3)           | ours (default)          |
+|--------------|--------------------------------------|--------------------------------------|-------------------------|
+| action       | [steering, throttle_brake], clipped  | —                                    | same order, clipped     |
+| steering     | steering × max_steering (40 deg)     | κ = 0.055, 0.137, 0.27 1/m at        | δ = 40 deg × steering;  |
+|              | on the front wheels                  | steering 0.2, 0.5, 1.0 (1–4 m/s)     | κ = 0.057, 0.144, 0.306 |
+| wheelbase    | FRONT 1.05234 m + REAR 1.4166 m      | —                                    | L 2.469 m, lr 1.4166 m  |
+| throttle > 0 | 800 N (750–850) × 4 wheels / 1100 kg | +2.76 m/s² (engine 759 N), linear    | +2.909 m/s² × throttle  |
+| throttle = 0 | rolling brake 2 N·s/wheel/0.02 s     | −0.36 m/s²                           | −0.364 m/s² (coast)     |
+| throttle < 0 | brake 130 N·s (80–180) × abs(b)      | −1.63 (b −0.1), −4.88 (b −0.3) m/s²  | −min(23.64 × abs(b),    |
+|              | per wheel per 0.02 s; no reverse     | (brake 89), linear; floor −11.2 m/s² | 11.2) m/s²              |
+| max speed    | max_speed_km_h 80: engine cut        | saturates at 22.2–22.4 m/s           | v ≤ 22.22 m/s           |
+| grip         | wheel_friction 0.9                   | a_lat saturates ≈ 8.5 m/s² at 15 m/s | v²κ ≤ 8.5 m/s²          |
+| box          | DEFAULT_LENGTH/WIDTH 4.515 × 1.852   | env.agent.LENGTH/WIDTH 4.515/1.852   | ego_box "metadrive";    |
+|              | m (the SDC's logged box is unused)   | in ScenarioEnv on every file         | "log": the SDC's box    |
+
+Not modelled: steering scrub (MetaDrive loses speed in hard turns), the 0.1–0.2 s yaw-rate
+build-up, reversing (ScenarioEnv's `enable_reverse` is False) and suspension pitch.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+from alignadv.scenario.types import DT
+
+
+@dataclass(frozen=True)
+class VehicleLimits:
+    """Ego kinematic-bicycle parameters (module table): the MetaDrive DefaultVehicle, measured."""
+
+    wheelbase: float = 1.05234 + 1.4166
+    """L, metres between the axles (DefaultVehicle FRONT_WHEELBASE + REAR_WHEELBASE)."""
+    rear_to_center: float = 1.4166
+    """lr, metres from the rear axle to the reference point (box centre)."""
+    max_steering_deg: float = 40.0
+    """Front-wheel angle at |steering| = 1, degrees (`max_steering`)."""
+    max_acceleration: float = 4 * 800.0 / 1100.0
+    """m/s² at throttle = 1 (4 wheels × 800 N engine force / 1100 kg)."""
+    brake_gain: float = 4 * 130.0 / (1100.0 * 0.02)
+    """m/s² of deceleration per unit of brake (4 wheels × 130 N·s per 0.02 s sub-step / 1100 kg)."""
+    max_deceleration: float = 11.2
+    """m/s², the tyre-friction limit of braking measured in MetaDrive 0.4.3 (action −1)."""
+    coast_deceleration: float = 4 * 2.0 / (1100.0 * 0.02)
+    """m/s² when throttle_brake is exactly 0 (MetaDrive's rolling brake of 2 N·s per wheel)."""
+    max_speed: float = 80.0 / 3.6
+    """m/s (`max_speed_km_h` = 80): no engine force above it; we clip the speed to it."""
+    max_lateral_acceleration: float | None = 8.5
+    """m/s², grip limit v²·κ; None turns the limit off (pure kinematic bicycle)."""
+    metadrive_length: float = 4.515
+    """m, DefaultVehicle DEFAULT_LENGTH: the ego box ScenarioEnv actually collides with."""
+    metadrive_width: float = 1.852
+    """m, DefaultVehicle DEFAULT_WIDTH."""
+
+    @property
+    def max_steering(self) -> float:
+        """Front-wheel angle at |steering| = 1, radians."""
+        return math.radians(self.max_steering_deg)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Every simulator constant, ScenarioEnv defaults (METADRIVE_SCENARIOENV.md) unless noted.
+
+    Reward (per step, `reward.py`): dense = driving·Δlong − lateral·|lat|/max_lateral_dist −
+    heading·Δψ/π + steering_range·min(1/max(v, 0.01) − |steer|, 0), clipped at 0 when
+    `no_negative_reward`; then *replaced* by −crash penalty, by −on_lane_line_penalty, and finally
+    by +success_reward or −out_of_road_penalty (ScenarioEnv's order). Cost: the sum of the crash
+    and out-of-road costs that occur (1 each by default).
+    """
+
+    dt: float = DT
+    """Seconds per step: one log frame (ScenarioEnv: decision_repeat 5 × 0.02 s)."""
+
+    # ---- success and out-of-road (ScenarioEnv._is_arrive_destination / done_function)
+    success_route_completion: float = 0.95
+    """Success when the raw route completion exceeds this (unitless)."""
+    min_route_length: float = 2.0
+    """m; a reference path shorter than this counts as arrived (a static ego succeeds at once)."""
+    max_lateral_dist: float = 4.0
+    """m; out of road when |lateral offset from the reference path| exceeds it; also the /4 of the lateral penalty."""
+    min_route_completion: float = -0.1
+    """Out of road (termination only, no penalty or cost) when the raw route completion is below it."""
+
+    # ---- reward values (SCENARIO_ENV_CONFIG)
+    driving_reward: float = 1.0
+    """Reward per metre of progress along the reference path."""
+    lateral_penalty: float = 0.5
+    """Penalty at |lat| = max_lateral_dist (scaled linearly)."""
+    heading_penalty: float = 1.0
+    """Penalty at a heading error of pi."""
+    steering_range_penalty: float = 0.5
+    """Weight of min(1/max(speed, 0.01) − |steering|, 0) (speed in m/s, steering in [-1, 1])."""
+    min_speed_for_steering: float = 0.01
+    """m/s, the floor in 1/max(speed, ·) of the steering-range term."""
+    on_lane_line_penalty: float = 1.0
+    """Reward is replaced by −this while the ego box touches a solid line or a road edge."""
+    success_reward: float = 5.0
+    out_of_road_penalty: float = 5.0
+    crash_vehicle_penalty: float = 1.0
+    crash_object_penalty: float = 1.0
+    crash_human_penalty: float = 1.0
+    no_negative_reward: bool = True
+    """Clip the dense reward at 0 before the event replacements."""
+    heading_penalty_metadrive_wrap: bool = True
+    """Reproduce ScenarioEnv's `wrap_to_pi(abs(ψ − ψ_ref)) / pi`, which turns negative (a bonus) when the
+    raw difference passes pi (e.g. driving west, ψ ≈ ±pi). False: the true |wrap(ψ − ψ_ref)| / pi."""
+
+    # ---- cost (SCENARIO_ENV_CONFIG)
+    crash_vehicle_cost: float = 1.0
+    crash_object_cost: float = 1.0
+    crash_human_cost: float = 1.0
+    out_of_road_cost: float = 1.0
+    """Charged when |lat| > max_lateral_dist (not for route completion < min_route_completion)."""
+
+    # ---- termination and truncation
+    success_done: bool = True
+    """Success terminates (ScenarioEnv: always). False lets replay/eval run to the end of the log."""
+    out_of_road_done: bool = True
+    """Out-of-road terminates (ScenarioEnv: always)."""
+    crash_vehicle_done: bool = False
+    crash_object_done: bool = False
+    crash_human_done: bool = False
+    truncate_at_log_end: bool = True
+    """Truncate at the last logged frame (T − 1 steps after frame 0), as the reference runs do."""
+
+    # ---- collisions and background traffic (ScenarioTrafficManager)
+    ego_box: Literal["metadrive", "log"] = "metadrive"
+    """Ego box size: MetaDrive's DefaultVehicle 4.515 × 1.852 m, or the SDC's logged box."""
+    filter_overlapping_car: bool = True
+    """A log VEHICLE does not appear while its centre is within ±spawn_forward × ±spawn_side of the
+    ego centre (ego frame) at the frame it would first appear; once present it stays until invalid.
+    ScenarioEnv disables this when the ego replays its log (`replay_config` does the same)."""
+    spawn_forward: float = 8.0
+    """m, GENERATION_FORWARD_CONSTRAINT."""
+    spawn_side: float = 2.0
+    """m, GENERATION_SIDE_CONSTRAINT."""
+    min_object_valid_frames: int = 20
+    """OTHER objects (cones, barriers) valid on fewer frames are noise and never appear (MIN_VALID_FRAME_LEN)."""
+
+    # ---- lane lines and road edges
+    on_lane_line_check: bool = True
+    """Test the ego box against solid lines and road edges each step (ScenarioEnv's continuous-line contact)."""
+    lane_line_half_width: float = 0.0375
+    """m, half width of a line's contact box (LANE_LINE_WIDTH / 4)."""
+    out_of_road_on_road_edge: bool = False
+    """Stricter option: the ego box touching a road edge also counts as out-of-road (not ScenarioEnv's default)."""
+
+    # ---- time to collision (metric only; never affects reward)
+    compute_ttc: bool = True
+    """Compute the per-step time-to-collision (for min_ttc); off saves time in training rollouts."""
+    ttc_horizon: float = 10.0
+    """s; a first contact later than this counts as no collision (TTC = inf)."""
+    ttc_radius: float = 50.0
+    """m; only agents whose centre is within this distance of the ego centre are considered (the lidar range)."""
+
+    vehicle: VehicleLimits = field(default_factory=VehicleLimits)
+
+
+def replay_config(config: SimConfig) -> SimConfig:
+    """`config` as ScenarioEnv runs a replayed ego: no overlap filter for log vehicles."""
+    from dataclasses import replace
+
+    return replace(config, filter_overlapping_car=False)
