@@ -14,7 +14,9 @@ from alignadv.settings import get_settings
 def real_data_dir() -> Path:
     path = get_settings().real_data_dir()
     if path is None:
-        pytest.skip(f"real ScenarioNet data not found at {get_settings().scenarionet_dir} (set ALIGNADV_SCENARIONET_DIR)")
+        pytest.skip(
+            f"real ScenarioNet data not found at {get_settings().scenarionet_dir} (set ALIGNADV_SCENARIONET_DIR)"
+        )
     return path
 
 

@@ -43,8 +43,9 @@ def print_json(document: Any) -> None:
 
 
 def _default(obj: Any) -> Any:
-    import numpy as np
     from pathlib import Path
+
+    import numpy as np
 
     if isinstance(obj, np.generic):
         return obj.item()

@@ -121,7 +121,7 @@ def _coerce(obj: Any, name: str, dtype: Any, ndim: int | None = None) -> NDArray
 
 def _expect_shape(arr: NDArray[Any], name: str, shape: tuple[int | None, ...]) -> None:
     """Check `arr.shape` against `shape`, where None matches any size."""
-    ok = arr.ndim == len(shape) and all(s is None or s == a for s, a in zip(shape, arr.shape))
+    ok = arr.ndim == len(shape) and all(s is None or s == a for s, a in zip(shape, arr.shape, strict=False))
     if not ok:
         want = "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
         raise ScenarioValidationError(name, f"expected shape {want}, got {arr.shape}")
@@ -192,7 +192,9 @@ class Polylines:
         """Pack a list of (P_i, >=2) arrays (only x, y are kept)."""
         if len(lines) != len(ids) or len(ids) != len(types):
             raise ScenarioValidationError(name, "lines, ids and types differ in length")
-        parts = [np.asarray(p, dtype=np.float64).reshape(-1, np.shape(p)[-1] if np.size(p) else 2)[:, :2] for p in lines]
+        parts = [
+            np.asarray(p, dtype=np.float64).reshape(-1, np.shape(p)[-1] if np.size(p) else 2)[:, :2] for p in lines
+        ]
         offsets = np.zeros(len(parts) + 1, dtype=np.int32)
         offsets[1:] = np.cumsum([len(p) for p in parts])
         points = np.concatenate(parts, axis=0) if parts else np.zeros((0, 2))
@@ -235,12 +237,21 @@ class RoadMap:
         num = len(self.lanes)
         _set(self, "lane_width", _coerce(self.lane_width, "map.lane_width", np.float32, 1))
         _set(self, "lane_speed_limit", _coerce(self.lane_speed_limit, "map.lane_speed_limit", np.float32, 1))
-        _set(self, "lane_successors", _coerce(np.reshape(self.lane_successors, (-1, 2)), "map.lane_successors", np.int32, 2))
-        _set(self, "lane_neighbors", _coerce(np.reshape(self.lane_neighbors, (-1, 3)), "map.lane_neighbors", np.int32, 2))
+        _set(
+            self,
+            "lane_successors",
+            _coerce(np.reshape(self.lane_successors, (-1, 2)), "map.lane_successors", np.int32, 2),
+        )
+        _set(
+            self, "lane_neighbors", _coerce(np.reshape(self.lane_neighbors, (-1, 3)), "map.lane_neighbors", np.int32, 2)
+        )
         _set(self, "stop_signs", _coerce(np.reshape(self.stop_signs, (-1, 2)), "map.stop_signs", np.float32, 2))
         _expect_shape(self.lane_width, "map.lane_width", (num,))
         _expect_shape(self.lane_speed_limit, "map.lane_speed_limit", (num,))
-        for name, edges, cols in (("lane_successors", self.lane_successors, 2), ("lane_neighbors", self.lane_neighbors, 2)):
+        for name, edges, cols in (
+            ("lane_successors", self.lane_successors, 2),
+            ("lane_neighbors", self.lane_neighbors, 2),
+        ):
             if edges.size and (edges[:, :cols].min() < 0 or edges[:, :cols].max() >= num):
                 raise ScenarioValidationError(f"map.{name}", f"lane index outside [0, {num})")
         if self.lane_neighbors.size and not np.isin(self.lane_neighbors[:, 2], (0, 1)).all():
@@ -281,7 +292,11 @@ class TrafficLights:
         _set(self, "ids", tuple(str(i) for i in self.ids))
         num = len(self.ids)
         _set(self, "lane_index", _coerce(self.lane_index, "traffic_lights.lane_index", np.int32, 1))
-        _set(self, "stop_point", _coerce(np.reshape(self.stop_point, (-1, 2)), "traffic_lights.stop_point", np.float32, 2))
+        _set(
+            self,
+            "stop_point",
+            _coerce(np.reshape(self.stop_point, (-1, 2)), "traffic_lights.stop_point", np.float32, 2),
+        )
         _set(self, "state", _coerce(self.state, "traffic_lights.state", np.int8, 2))
         _expect_shape(self.lane_index, "traffic_lights.lane_index", (num,))
         _expect_shape(self.stop_point, "traffic_lights.stop_point", (num, 2))
@@ -540,11 +555,15 @@ def apply_variant(base: Scenario, variant: AdversarialVariant) -> Scenario:
     try:
         idx = base.agents.ids.index(variant.adversary_id)
     except ValueError:
-        raise ScenarioValidationError("variant.adversary_id", f"no agent '{variant.adversary_id}' in '{base.id}'") from None
+        raise ScenarioValidationError(
+            "variant.adversary_id", f"no agent '{variant.adversary_id}' in '{base.id}'"
+        ) from None
     if idx == base.sdc_index:
         raise ScenarioValidationError("variant.adversary_id", "the SDC cannot be the adversary")
     if variant.start_index >= base.num_frames:
-        raise ScenarioValidationError("variant.start_index", f"{variant.start_index} past the log end {base.num_frames}")
+        raise ScenarioValidationError(
+            "variant.start_index", f"{variant.start_index} past the log end {base.num_frames}"
+        )
     a = base.agents
     stop = min(base.num_frames, variant.start_index + variant.num_frames)
     span = slice(variant.start_index, stop)

@@ -44,6 +44,6 @@ def test_compose_demo_entrypoint_is_importable_locally() -> None:
 
 def test_dockerfile_copies_what_the_package_needs() -> None:
     text = (ROOT / "infra" / "Dockerfile").read_text()
-    for needed in ("pyproject.toml", "alignadv", "proto", 'torch==2.13.0', "ENTRYPOINT"):
+    for needed in ("pyproject.toml", "alignadv", "proto", "torch==2.13.0", "ENTRYPOINT"):
         assert needed in text, needed
     assert "ALIGNADV_SCENARIONET_DIR" in text

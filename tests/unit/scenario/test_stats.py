@@ -43,7 +43,9 @@ def test_point_polyline_distance_zero_length_segments() -> None:
     np.testing.assert_allclose(point_polyline_distance(np.array([[2.0, -1.0], [6.0, 0.0]]), line), [1.0, 2.0])
 
 
-coords = hst.floats(-100, 100, allow_nan=False, allow_infinity=False, allow_subnormal=False)  # shapely mis-handles subnormals
+coords = hst.floats(
+    -100, 100, allow_nan=False, allow_infinity=False, allow_subnormal=False
+)  # shapely mis-handles subnormals
 
 
 @settings(max_examples=60, deadline=None)

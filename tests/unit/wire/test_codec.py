@@ -65,14 +65,14 @@ def test_garbage_bytes_raise_codec_error() -> None:
 def test_truncated_array_raises_codec_error(scenario: Scenario) -> None:
     msg = scenario_to_pb(scenario)
     msg.agents.position.data = msg.agents.position.data[:-4]
-    with pytest.raises(CodecError, match="agents.position"):
+    with pytest.raises(CodecError, match=r"agents\.position"):
         decode_scenario(msg.SerializeToString())
 
 
 def test_bad_content_raises_validation_error_naming_field(scenario: Scenario) -> None:
     msg = scenario_to_pb(scenario)
     msg.dt = 0.5
-    with pytest.raises(ScenarioValidationError, match="^dt"):
+    with pytest.raises(ScenarioValidationError, match=r"^dt"):
         decode_scenario(msg.SerializeToString())
 
 
