@@ -55,3 +55,9 @@ class CodecError(AlignADVError):
     """Bytes could not be decoded into a core type (corrupt or wrong message)."""
 
     exit_code = 7
+
+
+class SynthesisError(AlignADVError):
+    """Procedural synthesis could not produce a valid scenario, or its configuration is invalid."""
+
+    exit_code = 8
