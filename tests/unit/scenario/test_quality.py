@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Polygon
 
-from alignadv.scenario.geometry import box_corners, boxes_overlap
+from alignadv.sim.geometry import box_corners, boxes_overlap
 from alignadv.scenario.quality import MAX_STEP_M, check_scenario, overlap_counts, summarize_quality
 from alignadv.scenario.types import AgentType, Scenario
 from tests.unit.scenario.builders import AgentSpec, make_scenario

@@ -45,7 +45,7 @@ def non_overlapping(
 
     centre: float[P, 2] m; heading: float[P] rad; size: float[P, 2] (length, width) m.
     """
-    from alignadv.scenario.geometry import boxes_overlap
+    from alignadv.sim.geometry import boxes_overlap
 
     n = len(centre)
     keep = np.ones(n, dtype=bool)
