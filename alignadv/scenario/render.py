@@ -162,13 +162,13 @@ def _title(s: Scenario, highlight: int | None) -> str:
     return head + f"\nadversary candidate {s.agents.ids[highlight]} ({why})"
 
 
-def _clock(s: Scenario, frame: int) -> str:
+def clock_text(s: Scenario, frame: int) -> str:
     """Per-frame caption: frame number and time since the log start."""
     now = "  (current)" if frame == s.current_index else ""
     return f"frame {frame}/{s.num_frames - 1}   t = {frame * s.dt:4.1f} s{now}"
 
 
-def _draw_scene(s: Scenario, highlight: int | None, view: View, style: st.Style, trace: bool) -> tuple[Any, ...]:
+def draw_scene(s: Scenario, highlight: int | None, view: View, style: st.Style, trace: bool) -> tuple[Any, ...]:
     """Figure with map, route, title, legend and scale bar drawn; returns (fig, canvas, layer, clock)."""
     fig, canvas, ax = _new_figure(style)
     xmin, xmax, ymin, ymax = view.bounds
@@ -208,9 +208,9 @@ def render_scenario(
     """
     frame = _check_frame(s, s.current_index if frame is None else frame)
     index = _resolve_highlight(s, highlight)
-    _, canvas, layer, clock = _draw_scene(s, index, _still_view(s, frame, index), st.PNG_STYLE, trace=False)
+    _, canvas, layer, clock = draw_scene(s, index, _still_view(s, frame, index), st.PNG_STYLE, trace=False)
     layer.update(frame)
-    clock.set_text(_clock(s, frame))
+    clock.set_text(clock_text(s, frame))
     path = Path(path_png)
     path.parent.mkdir(parents=True, exist_ok=True)
     canvas.print_png(str(path))
@@ -234,7 +234,7 @@ def render_gif(
     sdc_path = _valid_positions(s, s.sdc_index, every_frame)
     cover = np.vstack([s.route, _valid_positions(s, index, every_frame)])
     view = compute_view(sdc_path, cover, max_half=GIF_MAX_HALF_EXTENT_M)
-    fig, canvas, layer, clock = _draw_scene(s, index, view, st.GIF_STYLE, trace=True)
+    fig, canvas, layer, clock = draw_scene(s, index, view, st.GIF_STYLE, trace=True)
     moving = [*layer.artists, clock]
     for artist in moving:
         artist.set_animated(True)
@@ -244,12 +244,12 @@ def render_gif(
     for frame in range(0, s.num_frames, every):  # frames of the output, each a blit of a few artists
         canvas.restore_region(background)
         layer.update(frame)
-        clock.set_text(_clock(s, frame))
+        clock.set_text(clock_text(s, frame))
         for artist in moving:
             fig.draw_artist(artist)
         rgb = np.asarray(canvas.buffer_rgba())[..., :3]
         images.append(Image.fromarray(np.ascontiguousarray(rgb)))
-    return _write_gif(images, Path(path_gif), fps)
+    return write_gif(images, Path(path_gif), fps)
 
 
 def _gif_palette(images: list[Image.Image]) -> Image.Image:
@@ -263,7 +263,7 @@ def _gif_palette(images: list[Image.Image]) -> Image.Image:
     return palette
 
 
-def _write_gif(images: list[Image.Image], path: Path, fps: int) -> Path:
+def write_gif(images: list[Image.Image], path: Path, fps: int) -> Path:
     """Map every frame onto one shared palette (stable colours) and save a looping GIF."""
     palette = _gif_palette(images)
     frames = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]

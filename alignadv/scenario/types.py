@@ -136,12 +136,35 @@ def wrap_angle(angle: NDArray[Any] | float) -> Any:
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 
+class _Value:
+    """Mixin for the frozen array dataclasses: immutable values.
+
+    A copy is the object itself; pickling goes through the constructor, so an unpickled object is
+    validated again and its arrays are read-only like the original's.
+    """
+
+    def __copy__(self) -> Any:
+        return self
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> Any:
+        return self
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, dict[str, Any]]]:
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}  # type: ignore[arg-type]
+        fields = {k: dict(v) if isinstance(v, MappingProxyType) else v for k, v in fields.items()}
+        return (_rebuild, (type(self), fields))
+
+
+def _rebuild(cls: type, fields: dict[str, Any]) -> Any:
+    return cls(**fields)
+
+
 # --------------------------------------------------------------------------------------------
 # map
 
 
 @dataclass(frozen=True, eq=False)
-class Polylines:
+class Polylines(_Value):
     """L polylines packed CSR-style (one array of points, one of offsets).
 
     points:  float32[P, 2], metres, scenario frame.
@@ -206,7 +229,7 @@ class Polylines:
 
 
 @dataclass(frozen=True, eq=False)
-class RoadMap:
+class RoadMap(_Value):
     """Static map of a scenario.
 
     lanes:            Polylines, lane centre lines, `types` are LaneType.
@@ -274,7 +297,7 @@ class RoadMap:
 
 
 @dataclass(frozen=True, eq=False)
-class TrafficLights:
+class TrafficLights(_Value):
     """Traffic lights (signal heads controlling one lane each) and their state per frame.
 
     ids:        tuple[str, ...] of length S, source ids.
@@ -317,7 +340,7 @@ class TrafficLights:
 
 
 @dataclass(frozen=True, eq=False)
-class Agents:
+class Agents(_Value):
     """All N tracked objects of a scenario over T frames (the SDC is one of them).
 
     ids:      tuple[str, ...] of length N, source track ids (str).
@@ -371,7 +394,7 @@ class Agents:
 
 
 @dataclass(frozen=True, eq=False)
-class Scenario:
+class Scenario(_Value):
     """One driving scenario (a recorded or synthesised log), the unit the whole system trains on.
 
     id:                  unique scenario id.
@@ -488,7 +511,7 @@ class Verdict:
 
 
 @dataclass(frozen=True, eq=False)
-class AdversarialVariant:
+class AdversarialVariant(_Value):
     """A base scenario with one background agent's future replaced by a generated trajectory.
 
     id:                variant id (unique across the library).

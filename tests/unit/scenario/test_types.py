@@ -109,3 +109,22 @@ def test_apply_variant_rejects_mismatch() -> None:
 def test_scenario_is_a_batch_friendly_value() -> None:
     s: Scenario = random_scenario()
     assert s.duration == pytest.approx(9.0) and s.route_length() > 0
+
+
+def test_scenario_pickles_and_copies_as_an_immutable_value() -> None:
+    import copy
+    import pickle
+
+    s = random_scenario()
+    back = pickle.loads(pickle.dumps(s))
+    assert scenario_arrays_equal(s, back) == [] and dict(back.metadata) == dict(s.metadata)
+    assert not back.agents.position.flags.writeable
+    assert copy.deepcopy(s) is s and copy.copy(s) is s
+
+
+def test_variant_pickles() -> None:
+    import pickle
+
+    v = AdversarialVariant("v", "b", "7", 11, np.zeros((3, 2)), np.zeros(3), np.zeros((3, 2)), score=1.5)
+    back = pickle.loads(pickle.dumps(v))
+    assert back.score == 1.5 and not back.position.flags.writeable

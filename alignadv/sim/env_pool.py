@@ -1,0 +1,112 @@
+"""The scenario pool behind the gymnasium environments: scenarios, their batch and their observer.
+
+A `ScenarioPool` holds the M scenarios an environment can reset into, one `ScenarioBatch` over all
+of them (row i = scenario i, built once; sub-environments then just point at rows, so a reset
+costs no preprocessing) and, unless the observation is off, an `Observer` bound to that batch.
+`resolve_scenarios` turns the environment arguments (`scenarios=`, `dataset_dir=`, or nothing) into
+the scenario list; with nothing it is the default set, synthesised deterministically once per
+process (`default_scenarios`). This module is part of the gymnasium adapter layer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from alignadv.errors import ScenarioValidationError
+from alignadv.scenario.types import Scenario
+from alignadv.sim.batch import RowCache, ScenarioBatch
+from alignadv.sim.config import SimConfig
+from alignadv.sim.obs_config import ObservationConfig, observation_preset
+from alignadv.sim.observation import ObsCache, Observer
+
+DEFAULT_SET_SIZE = 16
+DEFAULT_SET_SEED = 0
+"""The default scenario set: `synthesize(16, seed=0)` (alignadv.scenario.synth)."""
+
+
+class ScenarioSet(tuple[Scenario, ...]):
+    """An immutable tuple of Scenarios that `copy.deepcopy` returns as is.
+
+    `gymnasium.make` deep-copies its kwargs; a Scenario holds a read-only mappingproxy that cannot
+    be deep-copied, so pass `scenarios=ScenarioSet(list_of_scenarios)` through `make`/`make_vec`.
+    """
+
+    def __deepcopy__(self, memo: dict[int, object]) -> ScenarioSet:
+        return self
+
+
+@lru_cache(maxsize=4)
+def default_scenarios(n: int = DEFAULT_SET_SIZE, seed: int = DEFAULT_SET_SEED) -> tuple[Scenario, ...]:
+    """The bundled default scenario set, synthesised deterministically (cached per process)."""
+    from alignadv.scenario.synth.generate import synthesize
+
+    return tuple(synthesize(n, seed=seed))
+
+
+def resolve_scenarios(
+    scenarios: Sequence[Scenario] | None = None, dataset_dir: str | Path | None = None, split: str | None = None
+) -> list[Scenario]:
+    """The scenario list of an environment: `scenarios`, else the dataset at `dataset_dir`, else the default set."""
+    if scenarios is not None and dataset_dir is not None:
+        raise ScenarioValidationError("scenarios", "give either scenarios= or dataset_dir=, not both")
+    if scenarios is not None:
+        out = list(scenarios)
+    elif dataset_dir is not None:
+        from alignadv.scenario.dataset import load_dataset
+
+        out = load_dataset(dataset_dir, split=split)
+    else:
+        out = list(default_scenarios())
+    if not out:
+        raise ScenarioValidationError("scenarios", "the environment needs at least one scenario")
+    ids = [s.id for s in out]
+    if len(set(ids)) != len(ids):
+        raise ScenarioValidationError("scenarios", "scenario ids must be unique")
+    return out
+
+
+def resolve_observation(observation: ObservationConfig | str | None) -> ObservationConfig | None:
+    """An ObservationConfig from a preset name, a config, or None (observation off)."""
+    if observation is None or isinstance(observation, ObservationConfig):
+        return observation
+    return observation_preset(observation)
+
+
+class ScenarioPool:
+    """M scenarios as one batch (+ observer). `row_of(ids)` maps scenario ids to batch rows."""
+
+    def __init__(
+        self,
+        scenarios: Sequence[Scenario],
+        sim_config: SimConfig,
+        obs_config: ObservationConfig | None,
+        *,
+        row_cache: RowCache | None = None,
+        obs_cache: ObsCache | None = None,
+    ) -> None:
+        self.scenarios = tuple(scenarios)
+        self.ids = tuple(s.id for s in self.scenarios)
+        self._row = {sid: i for i, sid in enumerate(self.ids)}
+        self.sim_config = sim_config
+        self.obs_config = obs_config
+        self.batch = ScenarioBatch.from_scenarios(self.scenarios, cache=row_cache)
+        self.observer = (
+            Observer(obs_config, self.batch, self.scenarios, sim_config=sim_config, cache=obs_cache)
+            if obs_config is not None
+            else None
+        )
+
+    @property
+    def obs_dim(self) -> int:
+        return self.observer.dim if self.observer is not None else 0
+
+    def row_of(self, ids: Sequence[str]) -> NDArray[np.int32]:
+        try:
+            return np.array([self._row[i] for i in ids], dtype=np.int32)
+        except KeyError as exc:
+            raise ScenarioValidationError("scenario_id", f"unknown scenario id {exc.args[0]!r}") from None

@@ -1,0 +1,267 @@
+"""gymnasium environments over the batched simulator: `AlignADVScenarioEnv` and `AlignADVVectorEnv`.
+
+Both play MetaDrive-ScenarioEnv-compatible episodes (`core.reset` / `core.step`: reward, cost and
+termination as ScenarioEnv; episodes truncated at the end of the log) with the MetaDrive
+observation (`observation.Observer`, preset "scenarioenv" by default, or "cat", a config, or None
+for no observation). `AlignADVVectorEnv` is a native `gymnasium.vector.VectorEnv`: B
+sub-environments on ONE batched simulator (one `ScenarioBatch` over the scenario pool, one
+`SimState` of B rows), never B processes. Autoreset is gymnasium 1.x's NEXT_STEP by default (the
+step after an episode ends resets that sub-environment and returns its first observation with
+reward 0); SAME_STEP (reset at once, terminal observation in `info["final_obs"]`) and DISABLED
+(`reset(options={"reset_mask": ...})`) are available via `autoreset_mode`, stated in `metadata`.
+
+Which scenario a sub-environment resets into is the `ScenarioSampler`'s choice (uniform by
+default; `set_sampler` swaps it at run time) or `reset(options={"scenario_ids": [...]})`.
+Every step's info carries `reward_terms` (dict of the named reward components), `cost` and the
+step flags; when an episode ends, `episode_metrics` (`metrics.episode_metrics`: crash, out_of_road,
+success, route_completion, min_ttc, reward, cost, length, ...). Vector infos are arrays with
+gymnasium's `_key` masks. This module is the gymnasium adapter; the simulator never imports it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from alignadv.scenario.types import Scenario
+from alignadv.sim import core
+from alignadv.sim.config import SimConfig
+from alignadv.sim.env_pool import ScenarioPool, resolve_observation, resolve_scenarios
+from alignadv.sim.metrics import episode_metrics
+from alignadv.sim.obs_config import ObservationConfig
+from alignadv.sim.sampler import FixedSampler, ScenarioSampler, make_sampler
+from alignadv.sim.state import SimState, StepInfo
+
+ENV_ID = "AlignADV-Scenario-v0"
+Obs = NDArray[np.float32]
+Info = dict[str, Any]
+_STEP_FLAGS = (
+    "crash",
+    "crash_vehicle",
+    "crash_human",
+    "crash_object",
+    "out_of_road",
+    "out_of_road_lateral",
+    "success",
+    "on_white_line",
+    "on_yellow_line",
+    "rc",
+    "rc_raw",
+    "lateral",
+    "ttc",
+)
+
+
+def _spaces(dim: int) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    obs = gym.spaces.Box(0.0, 1.0, shape=(dim,), dtype=np.float32)
+    act = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+    return obs, act
+
+
+class _PoolEnvMixin:
+    """Shared construction: scenario pool, sampler, spaces."""
+
+    pool: ScenarioPool
+    _sampler: ScenarioSampler
+
+    def _setup(self, scenarios: Sequence[Scenario] | None, dataset_dir: str | Path | None, split: str | None,
+               sampler: ScenarioSampler | str | None, observation: ObservationConfig | str | None,
+               sim_config: SimConfig | None) -> None:  # fmt: skip
+        self.sim_config = sim_config or SimConfig()
+        self.pool = ScenarioPool(resolve_scenarios(scenarios, dataset_dir, split), self.sim_config,
+                                 resolve_observation(observation))  # fmt: skip
+        self._sampler = make_sampler(sampler)
+        self._sampler.bind(self.pool.ids)
+
+    @property
+    def sampler(self) -> ScenarioSampler:
+        return self._sampler
+
+    def set_sampler(self, sampler: ScenarioSampler | str) -> None:
+        """Replace the scenario sampler (used from the next reset on)."""
+        new = make_sampler(sampler)
+        new.bind(self.pool.ids)
+        self._sampler = new
+
+    @property
+    def scenario_ids(self) -> tuple[str, ...]:
+        """Ids of the scenarios this environment can play."""
+        return self.pool.ids
+
+    def _observe(self, state: SimState) -> NDArray[np.float32]:
+        if self.pool.observer is None:
+            return np.zeros((state.batch_size, 0), dtype=np.float32)
+        return self.pool.observer(self.pool.batch, state)
+
+
+class AlignADVScenarioEnv(_PoolEnvMixin, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """One MetaDrive-ScenarioEnv-like episode at a time (`gymnasium.make("AlignADV-Scenario-v0")`)."""
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (gymnasium's API)
+
+    def __init__(
+        self,
+        scenarios: Sequence[Scenario] | None = None,
+        dataset_dir: str | Path | None = None,
+        split: str | None = None,
+        sampler: ScenarioSampler | str | None = None,
+        observation: ObservationConfig | str | None = "scenarioenv",
+        sim_config: SimConfig | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        self._setup(scenarios, dataset_dir, split, sampler, observation, sim_config)
+        self.observation_space, self.action_space = _spaces(self.pool.obs_dim)
+        self.render_mode = render_mode
+        self._state: SimState | None = None
+
+    @property
+    def state(self) -> SimState | None:
+        """The simulator state of the current episode (one row)."""
+        return self._state
+
+    def reset(self, *, seed: int | None = None, options: Info | None = None) -> tuple[Obs, Info]:
+        super().reset(seed=seed)
+        if seed is not None and isinstance(self._sampler, FixedSampler):
+            self._sampler.restart()
+        sid = (options or {}).get("scenario_id") or self._sampler.sample(1, self.np_random)[0]
+        self._state = core.reset(self.pool.batch, self.sim_config, rows=self.pool.row_of([sid]),
+                                 record_trace=self.render_mode is not None)  # fmt: skip
+        return self._observe(self._state)[0], {"scenario_id": sid, "t": int(self._state.t[0])}
+
+    def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        if self._state is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        act = np.asarray(action, dtype=np.float32).reshape(1, 2)
+        self._state, info = core.step(self.pool.batch, self._state, act, self.sim_config)
+        row = info.row(0)
+        out = {k: row[k] for k in _STEP_FLAGS}
+        sid = self.pool.ids[int(self._state.row[0])]
+        out.update(reward_terms=row["reward_terms"], cost=row["cost"], scenario_id=sid, t=int(self._state.t[0]))
+        terminated, truncated = bool(info.terminated[0]), bool(info.truncated[0])
+        if terminated or truncated:
+            out["episode_metrics"] = episode_metrics(self._state).records()[0]
+        return self._observe(self._state)[0], float(info.reward[0]), terminated, truncated, out
+
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+        if self.render_mode != "rgb_array" or self._state is None:
+            return None
+        from alignadv.sim.render_rollout import render_state_frame
+
+        return render_state_frame(self.pool.scenarios[int(self._state.row[0])], self._state)
+
+
+class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
+    """B sub-environments on one batched simulator (`make_vec(..., vectorization_mode="vector_entry_point")`)."""
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenarios: Sequence[Scenario] | None = None,
+        dataset_dir: str | Path | None = None,
+        split: str | None = None,
+        sampler: ScenarioSampler | str | None = None,
+        observation: ObservationConfig | str | None = "scenarioenv",
+        sim_config: SimConfig | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+    ) -> None:
+        if num_envs < 1:
+            raise gym.error.Error(f"num_envs must be >= 1, got {num_envs}")
+        self._setup(scenarios, dataset_dir, split, sampler, observation, sim_config)
+        self.num_envs = num_envs
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
+        self.single_observation_space, self.single_action_space = _spaces(self.pool.obs_dim)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.render_mode = render_mode
+        self._state: SimState | None = None
+        self._autoreset = np.zeros(num_envs, dtype=bool)
+
+    @property
+    def state(self) -> SimState | None:
+        """The simulator state of all B sub-environments."""
+        return self._state
+
+    def _draw(self, env_index: NDArray[np.int64], ids: Sequence[str] | None) -> NDArray[np.int32]:
+        chosen = list(ids) if ids is not None else self._sampler.sample(len(env_index), self.np_random, env_index)
+        if len(chosen) != len(env_index):
+            raise gym.error.Error(f"{len(chosen)} scenario ids for {len(env_index)} resetting sub-environments")
+        return self.pool.row_of(chosen)
+
+    def reset(self, *, seed: int | list[int] | None = None, options: Info | None = None) -> tuple[Obs, Info]:
+        super().reset(seed=seed)  # type: ignore[arg-type]
+        if seed is not None and isinstance(self._sampler, FixedSampler):
+            self._sampler.restart()
+        options = options or {}
+        mask = options.get("reset_mask")
+        if mask is None or self._state is None:
+            mask = np.ones(self.num_envs, dtype=bool)
+            rows = self._draw(np.arange(self.num_envs), options.get("scenario_ids"))
+            self._state = core.reset(self.pool.batch, self.sim_config, rows=rows)
+        else:
+            mask = np.asarray(mask, dtype=bool)
+            self._state = self._reset_rows(mask, options.get("scenario_ids"))
+        self._autoreset &= ~mask
+        return self._observe(self._state), self._reset_info(mask)
+
+    def _reset_rows(self, mask: NDArray[np.bool_], ids: Sequence[str] | None = None) -> SimState:
+        assert self._state is not None
+        idx = np.flatnonzero(mask)
+        target = self._state.row.copy()
+        target[idx] = self._draw(idx, ids)
+        return core.reset_rows(self.pool.batch, self._state, mask, target, self.sim_config)
+
+    def _reset_info(self, mask: NDArray[np.bool_]) -> dict[str, Any]:
+        assert self._state is not None
+        ids = np.array([self.pool.ids[int(r)] for r in self._state.row], dtype=object)
+        return {"scenario_id": ids, "_scenario_id": mask.copy()}
+
+    def step(self, actions: Obs) -> tuple[Obs, NDArray[np.float32], NDArray[np.bool_], NDArray[np.bool_], Info]:
+        if self._state is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        act = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, 2)
+        state, info = core.step(self.pool.batch, self._state, act, self.sim_config)
+        reward = info.reward.copy()
+        terminated, truncated = info.terminated.copy(), info.truncated.copy()
+        ended = terminated | truncated
+        infos = self._step_info(info, state, ended)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._autoreset.any():
+            pending = self._autoreset
+            self._state = state
+            state = self._reset_rows(pending)
+            reward[pending], terminated[pending], truncated[pending] = 0.0, False, False
+            ended &= ~pending
+            infos["_scenario_id"] = pending.copy()
+        self._state = state
+        obs = self._observe(state)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and ended.any():
+            infos["final_obs"], infos["_final_obs"] = obs.copy(), ended.copy()
+            infos["final_info"] = {"episode_metrics": infos["episode_metrics"], "_episode_metrics": ended.copy()}
+            infos["_final_info"] = ended.copy()
+            self._state = self._reset_rows(ended)
+            obs = self._observe(self._state)
+        elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            self._autoreset = ended
+        infos["scenario_id"] = np.array([self.pool.ids[int(r)] for r in self._state.row], dtype=object)
+        infos.setdefault("_scenario_id", np.zeros(self.num_envs, dtype=bool))
+        return obs, reward, terminated, truncated, infos
+
+    def _step_info(self, info: StepInfo, state: SimState, ended: NDArray[np.bool_]) -> dict[str, Any]:
+        active = info.active
+        out: dict[str, Any] = {"reward_terms": dict(info.reward_terms), "_reward_terms": active.copy()}
+        for name in ("cost", *_STEP_FLAGS):
+            out[name], out[f"_{name}"] = getattr(info, name), active
+        m = episode_metrics(state)
+        out["episode_metrics"] = {k: getattr(m, k) for k in m.__dataclass_fields__}
+        out["_episode_metrics"] = ended.copy()
+        return out
