@@ -77,19 +77,19 @@ def clean_builders() -> list[Scenario]:
     ]
 
 
-def synthetic_scenarios() -> list[Scenario]:
-    """Synthesised scenarios (alignadv.scenario.synth); skips while that module cannot produce them."""
-    try:
-        from alignadv.scenario.synth.generate import synthesize
+def synthetic_scenarios(n: int) -> list[Scenario]:
+    """The first n scenarios of the default synthesised set (`alignadv data synth --seed 0`)."""
+    from alignadv.scenario.synth.generate import synthesize
 
-        return synthesize(6, seed=0)
-    except Exception as exc:
-        pytest.skip(f"alignadv.scenario.synth not usable yet: {type(exc).__name__}: {exc}")
+    return synthesize(n, seed=0, workers=2 if n > 50 else 1)
 
 
-@pytest.mark.parametrize("source", ["builders", "synth"])
+@pytest.mark.parametrize(
+    "source", ["builders", "synth-24", pytest.param("synth-480", marks=pytest.mark.slow, id="synth-480-default-set")]
+)
 def test_replay_of_clean_logs_is_clean(source: str) -> None:
-    scenarios = clean_builders() if source == "builders" else synthetic_scenarios()
+    """Replaying the ego along its own log: zero collisions, RC >= 0.99, no out-of-road (issue 4)."""
+    scenarios = clean_builders() if source == "builders" else synthetic_scenarios(int(source.split("-")[1]))
     b = ScenarioBatch.from_scenarios(scenarios)
     cfg = dataclasses.replace(replay_config(SimConfig()), success_done=False)  # run to the end of the log
     final, _ = rollout(b, None, cfg)
