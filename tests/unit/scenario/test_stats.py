@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as hst
 
 from alignadv.scenario.stats import (
@@ -58,6 +58,7 @@ def test_point_polyline_distance_matches_shapely(
 ) -> None:
     shapely = pytest.importorskip("shapely")
     geom = shapely.LineString(line)
+    assume(geom.length > 1e-9)  # shapely returns inf for (near-)degenerate lines; covered by the test above
     want = [geom.distance(shapely.Point(p)) for p in pts]
     np.testing.assert_allclose(point_polyline_distance(np.array(pts), np.array(line)), want, atol=1e-6)
 
