@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from alignadv.sim.geometry import boxes_overlap
 from alignadv.scenario.types import AgentType, Scenario, wrap_angle
+from alignadv.sim.geometry import boxes_overlap
 
 ACCEL_MIN: float = -8.0
 """m/s^2: hardest plausible braking (ABS emergency stop on dry asphalt ~ -8 to -9 m/s^2)."""

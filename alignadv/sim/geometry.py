@@ -18,6 +18,8 @@ objects or loop over agents.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -47,7 +49,16 @@ def half_diagonal(length: Array, width: Array) -> Array:
 
 
 def sat_overlap(
-    dx: Array, dy: Array, c1: Array, s1: Array, hl1: Array, hw1: Array, c2: Array, s2: Array, hl2: Array, hw2: Array
+    dx: NDArray[Any],
+    dy: NDArray[Any],
+    c1: NDArray[Any],
+    s1: NDArray[Any],
+    hl1: NDArray[Any],
+    hw1: NDArray[Any],
+    c2: NDArray[Any],
+    s2: NDArray[Any],
+    hl2: NDArray[Any],
+    hw2: NDArray[Any],
 ) -> NDArray[np.bool_]:
     """Separating-axis overlap of box 1 and box 2 (broadcasting arrays).
 
@@ -63,9 +74,14 @@ def sat_overlap(
 
 
 def boxes_overlap(
-    center1: Array, heading1: Array, size1: Array, center2: Array, heading2: Array, size2: Array
+    center1: NDArray[Any],
+    heading1: NDArray[Any],
+    size1: NDArray[Any],
+    center2: NDArray[Any],
+    heading2: NDArray[Any],
+    size2: NDArray[Any],
 ) -> NDArray[np.bool_]:
-    """Exact overlap of broadcast box pairs; size = (length, width) float32[..., 2]. No prefilter."""
+    """Exact overlap of broadcast box pairs (any float dtype); size = (length, width) [..., 2]. No prefilter."""
     d = np.asarray(center2) - np.asarray(center1)
     size1, size2 = np.asarray(size1), np.asarray(size2)
     return sat_overlap(

@@ -22,7 +22,7 @@ from PIL import Image
 
 from alignadv.errors import ScenarioValidationError
 from alignadv.scenario import render_style as st
-from alignadv.scenario.render import clock_text, draw_scene, write_gif, compute_view
+from alignadv.scenario.render import clock_text, compute_view, draw_scene, write_gif
 from alignadv.scenario.render_agents import box_corners
 from alignadv.scenario.types import Agents, Scenario
 from alignadv.sim import core

@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Polygon
 
-from alignadv.sim.geometry import box_corners, boxes_overlap
 from alignadv.scenario.quality import MAX_STEP_M, check_scenario, overlap_counts, summarize_quality
 from alignadv.scenario.types import AgentType, Scenario
+from alignadv.sim.geometry import box_corners, boxes_overlap
 from tests.unit.scenario.builders import AgentSpec, make_scenario
 
 coord = st.floats(-6.0, 6.0)
