@@ -69,7 +69,7 @@ def run_one(name: str, quick: bool) -> dict[str, Any]:
 
 def _summary_line(doc: dict[str, Any]) -> str:
     res = doc["results"]
-    headline = res.get("headline") or res.get("error") or res.get("skipped") or ""
+    headline = str(res.get("headline") or res.get("error") or res.get("skipped") or "").replace("|", "\\|")
     return f"| {doc['benchmark']} | {doc['status']} | {headline} | {doc['date']} | {doc['git_rev']} |"
 
 
