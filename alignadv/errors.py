@@ -61,3 +61,13 @@ class SynthesisError(AlignADVError):
     """Procedural synthesis could not produce a valid scenario, or its configuration is invalid."""
 
     exit_code = 8
+
+
+class PolicyBundleError(AlignADVError):
+    """A policy bundle folder is missing files, has an unknown format, or does not match its weights."""
+
+    exit_code = 9
+
+    def __init__(self, path: str, message: str) -> None:
+        self.path = path
+        super().__init__(f"{path}: {message}")

@@ -1,0 +1,165 @@
+"""Policy bundles: a trained TD3 actor + twin critics that any service loads without Ray.
+
+A bundle is a folder with two files:
+- `bundle.json`: format version, architecture (obs/action sizes, hidden sizes, activations),
+  observation and action spaces (Box shape, dtype, bounds; ±inf written as strings),
+  provenance (`meta`: algorithm, env steps, hyperparameters, ...);
+- `weights.pt`: `{"actor": ..., "qf": ..., "qf_twin": ...}` plain torch state dicts of the
+  `alignadv.rl.networks` modules, loaded with `torch.load(weights_only=True)`.
+
+`PolicyBundle.act` returns actions in the normalised space [-1, 1]^A the critics were trained on
+(`to_env_units` maps them to the env's bounds; for the driving env the two coincide).
+`PolicyBundle.q` gives both critics' Q(s, a) (paper §4.3.2 uses expert Q-values). No Ray imports.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from alignadv.errors import PolicyBundleError
+from alignadv.rl.networks import DeterministicActor, QNetwork
+
+FORMAT_VERSION = 1
+BUNDLE_FILE = "bundle.json"
+WEIGHTS_FILE = "weights.pt"
+NETWORKS = ("actor", "qf", "qf_twin")
+
+
+def _encode_bounds(values: np.ndarray) -> list[Any]:
+    return [v if math.isfinite(v) else str(v) for v in np.asarray(values, np.float64).ravel().tolist()]
+
+
+def _decode_bounds(values: list[Any], shape: tuple[int, ...]) -> np.ndarray:
+    return np.array([float(v) for v in values], np.float32).reshape(shape)
+
+
+def space_to_json(space: gym.spaces.Box) -> dict[str, Any]:
+    """A Box as JSON: shape, dtype, low, high (non-finite bounds as "inf"/"-inf")."""
+    if not isinstance(space, gym.spaces.Box):
+        raise PolicyBundleError("space", f"only Box spaces are bundled, got {space}")
+    return {
+        "type": "Box",
+        "shape": list(space.shape),
+        "dtype": str(space.dtype),
+        "low": _encode_bounds(space.low),
+        "high": _encode_bounds(space.high),
+    }
+
+
+def space_from_json(doc: Mapping[str, Any]) -> gym.spaces.Box:
+    shape = tuple(doc["shape"])
+    low, high = _decode_bounds(doc["low"], shape), _decode_bounds(doc["high"], shape)
+    return gym.spaces.Box(low=low, high=high, shape=shape, dtype=np.dtype(doc["dtype"]))
+
+
+def _sub_state(state: Mapping[str, Any], prefix: str) -> dict[str, torch.Tensor]:
+    """Entries `prefix.xxx` of a flat module state dict, as tensors keyed `xxx`."""
+    head = prefix + "."
+    return {k[len(head) :]: torch.as_tensor(np.asarray(v)) for k, v in state.items() if k.startswith(head)}
+
+
+def export_bundle(
+    path: str | Path,
+    *,
+    module_state: Mapping[str, Any],
+    observation_space: gym.spaces.Box,
+    action_space: gym.spaces.Box,
+    actor_hiddens: list[int],
+    critic_hiddens: list[int],
+    meta: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write a bundle from a TD3 RLModule state dict (keys `actor.*`, `qf.*`, `qf_twin.*`; targets ignored)."""
+    out = Path(path)
+    weights = {name: _sub_state(module_state, name) for name in NETWORKS}
+    missing = [name for name, sd in weights.items() if not sd]
+    if missing:
+        raise PolicyBundleError(str(out), f"module state has no weights for {missing}")
+    obs_dim, act_dim = int(np.prod(observation_space.shape)), int(np.prod(action_space.shape))
+    doc = {
+        "format_version": FORMAT_VERSION,
+        "architecture": {
+            "obs_dim": obs_dim,
+            "act_dim": act_dim,
+            "actor_hiddens": list(actor_hiddens),
+            "critic_hiddens": list(critic_hiddens),
+            "hidden_activation": "relu",
+            "actor_output": "tanh",
+            "critic_input": "concat(obs, action)",
+        },
+        "observation_space": space_to_json(observation_space),
+        "action_space": space_to_json(action_space),
+        "meta": dict(meta or {}),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    torch.save(weights, out / WEIGHTS_FILE)
+    (out / BUNDLE_FILE).write_text(json.dumps(doc, indent=2, default=str) + "\n")
+    PolicyBundle.load(out)  # fail now, not in the consumer, if the bundle does not rebuild
+    return out
+
+
+@dataclass(frozen=True)
+class PolicyBundle:
+    """Actor μ(s) and twin critics Q1, Q2(s, a) rebuilt from a bundle folder (CPU, eval mode)."""
+
+    actor: DeterministicActor
+    qf: QNetwork
+    qf_twin: QNetwork
+    observation_space: gym.spaces.Box
+    action_space: gym.spaces.Box
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def load(cls, path: str | Path) -> PolicyBundle:
+        folder = Path(path)
+        try:
+            doc = json.loads((folder / BUNDLE_FILE).read_text())
+            weights = torch.load(folder / WEIGHTS_FILE, map_location="cpu", weights_only=True)
+        except (OSError, ValueError, RuntimeError) as exc:
+            raise PolicyBundleError(str(folder), f"cannot read bundle: {exc}") from exc
+        if doc.get("format_version") != FORMAT_VERSION:
+            raise PolicyBundleError(str(folder), f"unknown format_version {doc.get('format_version')}")
+        arch = doc["architecture"]
+        d, a = arch["obs_dim"], arch["act_dim"]
+        actor = DeterministicActor(d, a, arch["actor_hiddens"])
+        qf, qf_twin = QNetwork(d, a, arch["critic_hiddens"]), QNetwork(d, a, arch["critic_hiddens"])
+        for name, net in (("actor", actor), ("qf", qf), ("qf_twin", qf_twin)):
+            try:
+                net.load_state_dict(weights[name])
+            except (KeyError, RuntimeError) as exc:
+                raise PolicyBundleError(str(folder), f"weights of {name!r} do not fit the architecture: {exc}") from exc
+            net.eval().requires_grad_(False)
+        obs_space, act_space = space_from_json(doc["observation_space"]), space_from_json(doc["action_space"])
+        return cls(actor, qf, qf_twin, obs_space, act_space, doc.get("meta", {}))
+
+    @property
+    def obs_dim(self) -> int:
+        return int(np.prod(self.observation_space.shape))
+
+    def _obs(self, obs: np.ndarray | torch.Tensor) -> torch.Tensor:
+        x = torch.as_tensor(obs, dtype=torch.float32)
+        return x.reshape(x.shape[0], self.obs_dim)
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray | torch.Tensor) -> np.ndarray:
+        """Deterministic actions μ(s): obs [B, D] -> float32[B, A] in [-1, 1] (normalised units)."""
+        return self.actor(self._obs(obs)).numpy()
+
+    @torch.no_grad()
+    def q(self, obs: np.ndarray | torch.Tensor, actions: np.ndarray | torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+        """Twin critics at (obs [B, D], normalised actions [B, A]) -> (Q1 float32[B], Q2 float32[B])."""
+        x, u = self._obs(obs), torch.as_tensor(actions, dtype=torch.float32).reshape(len(obs), -1)
+        return self.qf(x, u).numpy(), self.qf_twin(x, u).numpy()
+
+    def to_env_units(self, actions: np.ndarray) -> np.ndarray:
+        """Normalised [-1, 1] actions -> the env's [low, high] (what RLlib's unsquash does)."""
+        low, high = self.action_space.low, self.action_space.high
+        return (low + (np.clip(actions, -1.0, 1.0) + 1.0) * 0.5 * (high - low)).astype(np.float32)
