@@ -12,6 +12,7 @@ import sys
 import typer
 
 from alignadv.cli import data as _data
+from alignadv.cli import expert as _expert
 from alignadv.cli import render as _render
 from alignadv.errors import AlignADVError
 
@@ -24,6 +25,7 @@ app = typer.Typer(
 )
 app.add_typer(_data.app, name="data")
 app.command("render")(_render.render)
+_expert.register(app)
 
 
 def main() -> None:

@@ -1,0 +1,184 @@
+"""Batched solvability verdicts: the experts' closed-loop rollouts on every (scenario, candidate) pair.
+
+`evaluate(scenarios, candidates)` rolls the experts out on φ'_k = φ ∪ {τ_adv^(k)} for every
+scenario i and candidate k (None = the unperturbed log) and returns `Verdicts`, arrays [B, K]:
+I_col (collision: any crash), I_rc (clipped route completion), min TTC (s) and I_solvable =
+(no collision) ∧ (RC ≥ η_rc) (paper §4.2). The ensemble (beyond the paper) counts a pair solvable
+when ANY expert solves it; the search expert therefore only runs on pairs the rule expert fails,
+and `disagreements` counts the pairs where the two experts' I_solvable differ (there the search
+expert solved what the rule expert did not; on pairs the rule expert solves the search expert is
+not run, so `search` verdicts there are copies of the rule verdicts, flagged by `search_ran`).
+Rows are processed in chunks; within a chunk every step is one batched simulator step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from alignadv.expert.config import ExpertConfig
+from alignadv.expert.context import ExpertContext
+from alignadv.expert.rows import candidate_batch
+from alignadv.expert.rule import RuleExpert
+from alignadv.scenario.types import AdversarialVariant, Scenario, Verdict
+from alignadv.sim.batch import RowCache, ScenarioBatch
+from alignadv.sim.config import SimConfig
+from alignadv.sim.core import reset, rollout
+from alignadv.sim.metrics import episode_metrics
+from alignadv.sim.state import SimState
+
+Candidates = Sequence[Sequence[AdversarialVariant | None]]
+F32 = np.float32
+
+
+@dataclass(frozen=True, eq=False)
+class ExpertVerdicts:
+    """One expert's verdicts [B, K]: collision bool, route_completion float32, min_ttc float32 s, solvable bool."""
+
+    collision: NDArray[np.bool_]
+    route_completion: NDArray[np.float32]
+    min_ttc: NDArray[np.float32]
+    solvable: NDArray[np.bool_]
+
+    def verdict(self, i: int, k: int) -> Verdict:
+        """The `Verdict` of scenario i, candidate k."""
+        return Verdict(
+            collision=bool(self.collision[i, k]),
+            route_completion=float(self.route_completion[i, k]),
+            min_ttc=float(self.min_ttc[i, k]),
+            solvable=bool(self.solvable[i, k]),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Verdicts(ExpertVerdicts):
+    """Ensemble verdicts [B, K] (solvable if any expert solves; the other fields from the solving expert,
+    else from the rule expert) plus each expert's own, and the count of pairs where they disagree."""
+
+    by_expert: dict[str, ExpertVerdicts] = field(default_factory=dict)
+    search_ran: NDArray[np.bool_] | None = None
+    disagreements: int = 0
+
+
+def _verdicts(final: SimState, eta_rc: float) -> ExpertVerdicts:
+    m = episode_metrics(final)
+    return ExpertVerdicts(
+        collision=m.crash.copy(),
+        route_completion=m.route_completion.astype(F32),
+        min_ttc=m.min_ttc.astype(F32),
+        solvable=~m.crash & (m.route_completion >= F32(eta_rc)),
+    )
+
+
+def run_rule_expert(
+    batch: ScenarioBatch,
+    context: ExpertContext,
+    config: ExpertConfig | None = None,
+    sim_config: SimConfig | None = None,
+    record_trace: bool = False,
+    max_steps: int | None = None,
+) -> SimState:
+    """Closed-loop rollout of π_expert on every batch row until done (or `max_steps`); the final SimState."""
+    sim_config = sim_config or SimConfig()
+    expert = RuleExpert(batch, context, config, sim_config)
+    state = reset(batch, sim_config, record_trace=record_trace)
+    final, _ = rollout(batch, expert, sim_config, state=state, max_steps=max_steps)
+    return final
+
+
+Runner = Callable[[ScenarioBatch, ExpertContext, ExpertConfig, SimConfig], SimState]
+
+
+def _run_pairs(
+    scenarios: Sequence[Scenario],
+    candidates: Candidates,
+    runner: Runner,
+    config: ExpertConfig,
+    sim_config: SimConfig,
+    chunk: int,
+    cache: RowCache,
+) -> ExpertVerdicts:
+    """One expert's verdicts, flat in (scenario, candidate) order, about `chunk` pairs per simulator batch.
+
+    Scenarios are grouped by agent count before chunking, so a chunk pads its agents to a similar N
+    (the per-step cost is proportional to the padded N); results are put back in the input order.
+    """
+    order = sorted(range(len(scenarios)), key=lambda i: scenarios[i].num_agents)
+    offsets = np.concatenate([[0], np.cumsum([len(c) for c in candidates])])
+    parts: list[ExpertVerdicts] = []
+    where: list[NDArray[np.int64]] = []
+    lo = 0
+    while lo < len(order):
+        hi, rows = lo, 0
+        while hi < len(order) and (hi == lo or rows + len(candidates[order[hi]]) <= chunk):
+            rows, hi = rows + len(candidates[order[hi]]), hi + 1
+        sub_s, sub_c = [scenarios[i] for i in order[lo:hi]], [candidates[i] for i in order[lo:hi]]
+        batch = candidate_batch(sub_s, sub_c, cache=cache)
+        groups = np.repeat(np.arange(hi - lo), [len(c) for c in sub_c])
+        ctx = ExpertContext.build(batch, sub_s, config, groups)
+        parts.append(_verdicts(runner(batch, ctx, config, sim_config), config.eta_rc))
+        where.extend(np.arange(offsets[i], offsets[i + 1]) for i in order[lo:hi])
+        lo = hi
+    position = np.concatenate(where)
+    names = ExpertVerdicts.__dataclass_fields__
+    out = {f: np.concatenate([getattr(p, f) for p in parts]) for f in names}
+    for f in names:
+        out[f][position] = out[f].copy()
+    return ExpertVerdicts(**out)
+
+
+def _rule_runner(batch: ScenarioBatch, ctx: ExpertContext, config: ExpertConfig, sim: SimConfig) -> SimState:
+    return run_rule_expert(batch, ctx, config, sim)
+
+
+def evaluate(
+    scenarios: Sequence[Scenario],
+    candidates: Candidates,
+    config: ExpertConfig | None = None,
+    *,
+    sim_config: SimConfig | None = None,
+    ensemble: bool = True,
+    chunk: int = 1024,
+    cache: RowCache | None = None,
+) -> Verdicts:
+    """Verdicts [B, K] for B scenarios with K candidates each (every candidates[i] has the same length K)."""
+    config, sim_config = config or ExpertConfig(), sim_config or SimConfig()
+    b = len(scenarios)
+    k = len(candidates[0]) if b else 0
+    if any(len(c) != k for c in candidates):
+        raise ValueError("every scenario needs the same number K of candidates")
+    cache = cache if cache is not None else RowCache()
+    rule = _run_pairs(scenarios, candidates, _rule_runner, config, sim_config, chunk, cache)
+    experts = {"rule": rule}
+    ran = np.zeros(b * k, dtype=bool)
+    best = rule
+    names = ExpertVerdicts.__dataclass_fields__
+    if ensemble:
+        from alignadv.expert.search import search_runner
+
+        ran = ~rule.solvable
+        idx = np.flatnonzero(ran)
+        search = ExpertVerdicts(*(np.array(getattr(rule, f)) for f in names))
+        if len(idx):
+            sub_s = [scenarios[int(i) // k] for i in idx]
+            sub_c = [[candidates[int(i) // k][int(i) % k]] for i in idx]
+            sub = _run_pairs(sub_s, sub_c, search_runner, config, sim_config, max(1, chunk // 8), cache)
+            for f in names:
+                getattr(search, f)[idx] = getattr(sub, f)
+        experts["search"] = search
+        use = search.solvable & ~rule.solvable
+        best = ExpertVerdicts(*(np.where(use, getattr(search, f), getattr(rule, f)) for f in names))
+    shaped = {
+        n: ExpertVerdicts(*(getattr(e, f).reshape(b, k) for f in ExpertVerdicts.__dataclass_fields__))
+        for n, e in experts.items()
+    }
+    disagree = int(np.sum(experts["rule"].solvable != experts.get("search", rule).solvable))
+    return Verdicts(
+        **{f: getattr(best, f).reshape(b, k) for f in ExpertVerdicts.__dataclass_fields__},
+        by_expert=shaped,
+        search_ran=ran.reshape(b, k),
+        disagreements=disagree,
+    )

@@ -1,0 +1,115 @@
+"""Expert verdict throughput (issue 5): one scenario × K = 32 candidates, and the whole training split.
+
+Measured in one run on this machine (shared, 2 cores; nothing is asserted about time):
+(1) full rule-expert verdicts (`evaluate(..., ensemble=False)`: batch build, context, closed-loop
+rollout, metrics) for K = 32 perturbed candidates of one synthesised scenario, episodes capped at
+80 steps (target <= 50 ms); (2) the same for all 382 × 32 pairs of the training split
+(synthesize(480, seed=0)[:382]; target <= 20 s), and the ensemble on top (the search expert runs
+only on pairs the rule expert fails); (3) the peer: a one-at-a-time Python loop of
+`evaluate([s], [[v]])` over a subset of the same pairs, scaled to the whole split (stated in the
+result), giving the batched / loop ratio. Expert-steps/s counts simulated ego steps (one expert
+decision each). Candidates are `perturbed_candidates` (time-shifted, offset, speed-scaled copies of
+the adversary candidate's logged future); building them is timed separately.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from alignadv.expert.candidates import perturbed_candidates
+from alignadv.expert.config import ExpertConfig
+from alignadv.expert.context import ExpertContext
+from alignadv.expert.evaluate import evaluate, run_rule_expert
+from alignadv.expert.rows import candidate_batch
+from alignadv.scenario.synth.generate import synthesize
+from alignadv.sim.config import SimConfig
+
+K = 32
+
+
+def _one_scenario(scenarios: list, repeats: int) -> dict[str, Any]:
+    """K candidates × 80 steps of the first scenario with an adversary candidate: full verdict time."""
+    s = next(x for x in scenarios if perturbed_candidates(x, 1)[0] is not None)
+    cands = perturbed_candidates(s, K)
+    sim = replace(SimConfig(), success_done=False)  # every episode runs its full 80 steps
+    times, steps = [], 0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        batch = candidate_batch([s], [cands])
+        ctx = ExpertContext.build(batch, [s], ExpertConfig(), np.zeros(K, np.intp))
+        final = run_rule_expert(batch, ctx, sim_config=replace(sim, truncate_at_log_end=True), max_steps=80)
+        times.append(time.perf_counter() - t0)
+        steps = int(final.steps.sum())
+    t_default = time.perf_counter()
+    evaluate([s], [cands], ensemble=False)
+    default_s = time.perf_counter() - t_default
+    best = min(times)
+    return {
+        "scenario": s.id,
+        "k": K,
+        "steps_per_candidate": steps // K,
+        "verdicts_80_steps_ms": round(best * 1e3, 1),
+        "verdicts_80_steps_ms_median": round(float(np.median(times)) * 1e3, 1),
+        "evaluate_default_ms": round(default_s * 1e3, 1),
+        "target_ms": 50,
+        "expert_steps_per_s": round(steps / best),
+    }
+
+
+def _split(scenarios: list, loop_n: int) -> dict[str, Any]:
+    """All pairs of `scenarios` × K: batched rule verdicts, the ensemble, and the one-at-a-time loop peer."""
+    t0 = time.perf_counter()
+    cands = [perturbed_candidates(s, K) for s in scenarios]
+    build_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    rule = evaluate(scenarios, cands, ensemble=False)
+    rule_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ens = evaluate(scenarios, cands)
+    ens_s = time.perf_counter() - t0
+    pairs = [(i, k) for i in range(len(scenarios)) for k in range(K)]
+    pick = np.random.default_rng(0).choice(len(pairs), size=min(loop_n, len(pairs)), replace=False)
+    t0 = time.perf_counter()
+    same = True
+    for j in pick:
+        i, k = pairs[int(j)]
+        one = evaluate([scenarios[i]], [[cands[i][k]]], ensemble=False)
+        same &= one.verdict(0, 0) == rule.verdict(i, k)
+    loop_s = (time.perf_counter() - t0) * len(pairs) / len(pick)
+    r = rule.by_expert["rule"]
+    return {
+        "scenarios": len(scenarios),
+        "pairs": len(pairs),
+        "candidate_build_s": round(build_s, 2),
+        "rule_verdicts_s": round(rule_s, 2),
+        "target_s": 20,
+        "ensemble_verdicts_s": round(ens_s, 2),
+        "rule_solvable": round(float(r.solvable.mean()), 4),
+        "ensemble_solvable": round(float(ens.solvable.mean()), 4),
+        "disagreements": ens.disagreements,
+        "loop_pairs_measured": len(pick),
+        "loop_s_scaled_to_all_pairs": round(loop_s, 1),
+        "loop_identical_verdicts": bool(same),
+        "batched_over_loop_speedup": round(loop_s / rule_s, 1),
+    }
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    scenarios = synthesize(48 if quick else 480, seed=0)
+    train = scenarios[: 40 if quick else 382]
+    one, split = _one_scenario(scenarios, 3 if quick else 7), _split(train, 16 if quick else 128)
+    headline = (
+        f"K=32 x 80 steps {one['verdicts_80_steps_ms']} ms (target 50); {split['pairs']} pairs "
+        f"{split['rule_verdicts_s']} s rule / {split['ensemble_verdicts_s']} s ensemble (target 20); "
+        f"{split['batched_over_loop_speedup']}x one-at-a-time loop; {one['expert_steps_per_s']} expert-steps/s"
+    )
+    return {
+        "headline": headline,
+        "one_scenario": one,
+        "train_split": split,
+        "note": "loop time measured on loop_pairs_measured random pairs and scaled linearly to all pairs",
+    }

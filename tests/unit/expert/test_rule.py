@@ -1,0 +1,85 @@
+"""The rule expert on unperturbed synthesised logs (issue 5: collision-free >= 99 %, RC >= 0.85 on >= 98 %),
+its building blocks, and the real-scenario rates (reported, not asserted)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from alignadv.expert.evaluate import evaluate
+from alignadv.expert.rule import flow_speed, turn_ahead
+from alignadv.scenario.scenarionet import read_scenarionet_file
+from alignadv.scenario.synth.generate import synthesize
+
+RESULTS = Path(__file__).resolve().parents[3] / "results" / "expert"
+
+
+def _rates(n: int) -> tuple[float, float]:
+    scenarios = synthesize(n, seed=0)
+    rule = evaluate(scenarios, [[None]] * n, ensemble=False).by_expert["rule"]
+    return float(1.0 - rule.collision.mean()), float((rule.route_completion >= 0.85).mean())
+
+
+def test_unperturbed_synthesised_logs_moderate() -> None:
+    collision_free, rc_ok = _rates(96)
+    assert collision_free >= 0.99
+    assert rc_ok >= 0.98
+
+
+@pytest.mark.slow
+def test_unperturbed_synthesised_logs_full_480() -> None:
+    collision_free, rc_ok = _rates(480)
+    assert collision_free >= 0.99
+    assert rc_ok >= 0.98
+
+
+def test_flow_speed_is_numpy_percentile() -> None:
+    rng = np.random.default_rng(0)
+    speeds = rng.uniform(0, 20, (50, 12)).astype(np.float32)
+    mask = rng.random((50, 12)) < 0.6
+    mask[0] = False
+    got = flow_speed(speeds, mask, 75.0)
+    assert np.isnan(got[0])
+    want = [np.percentile(speeds[i][mask[i]], 75.0) for i in range(1, 50)]
+    np.testing.assert_allclose(got[1:], want, rtol=1e-5)
+
+
+def test_turn_ahead_dot_products() -> None:
+    straight = np.stack([np.arange(6) * 5.0, np.zeros(6)], axis=1)
+    angle = np.radians(np.arange(6) * 20.0)
+    turning = np.cumsum(np.stack([np.cos(angle), np.sin(angle)], axis=1) * 5.0, axis=0)
+    out = turn_ahead(np.stack([straight, turning]).astype(np.float32), np.cos(np.radians(15.0)))
+    assert out.tolist() == [False, True]
+
+
+@pytest.mark.realdata
+def test_real_scenario_rates(real_files: list[Path]) -> None:
+    """Reported in results/expert/real_rates.json (not asserted: real logs hold conflicts of their own)."""
+    scenarios = [read_scenarionet_file(p) for p in real_files]
+    v = evaluate(scenarios, [[None]] * len(scenarios))
+    rule = v.by_expert["rule"]
+    doc = {
+        "files": len(scenarios),
+        "rule": {
+            "collision_free": float(1 - rule.collision.mean()),
+            "rc_ge_eta": float((rule.route_completion >= 0.85).mean()),
+            "solvable": float(rule.solvable.mean()),
+        },
+        "ensemble_solvable": float(v.solvable.mean()),
+        "disagreements": v.disagreements,
+        "per_scenario": [
+            {
+                "id": s.id,
+                "collision": bool(rule.collision[i, 0]),
+                "rc": float(rule.route_completion[i, 0]),
+                "ensemble_solvable": bool(v.solvable[i, 0]),
+            }
+            for i, s in enumerate(scenarios)
+        ],
+    }
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "real_rates.json").write_text(json.dumps(doc, indent=2) + "\n")
+    assert rule.collision.shape == (len(scenarios), 1)
