@@ -35,6 +35,9 @@ class Settings(BaseSettings):
         description="Folder with the real ScenarioNet pickles (not redistributed; may be absent).",
     )
     runs_dir: Path = Field(default=Path("runs"), description="Where demo and job outputs go.")
+    mlflow_tracking_uri: str | None = Field(
+        default=None, description="MLflow tracking server URL; None: a sqlite store under <runs_dir>/mlruns."
+    )
     ci: bool = Field(
         default=False,
         validation_alias=AliasChoices("CI", "ALIGNADV_CI"),

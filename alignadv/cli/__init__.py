@@ -14,6 +14,7 @@ import typer
 from alignadv.cli import data as _data
 from alignadv.cli import expert as _expert
 from alignadv.cli import render as _render
+from alignadv.cli import rl as _rl
 from alignadv.errors import AlignADVError
 
 app = typer.Typer(
@@ -26,6 +27,7 @@ app = typer.Typer(
 app.add_typer(_data.app, name="data")
 app.command("render")(_render.render)
 _expert.register(app)
+_rl.register(app)
 
 
 def main() -> None:

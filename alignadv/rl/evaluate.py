@@ -1,0 +1,115 @@
+"""Evaluate a deterministic driving policy on every scenario of a split (the paper's test protocol).
+
+All M scenarios are played at once, one episode each, as M rows of ONE batched simulator
+(`ScenarioPool` + `core.reset/step`, the same observation and `SimConfig` as training), with the
+policy's deterministic action μ(s) (no exploration noise). Per scenario: `episode_metrics`
+(crash, out_of_road, success, route_completion = the clipped RC the paper reports, reward, cost,
+length, min_ttc). Summary: crash rate, mean RC, mean reward, mean cost, success rate, out-of-road
+rate. Optionally the first `gif` episodes are drawn as GIFs (`alignadv.sim.render_rollout`) from the
+recorded traces (no second simulation). Needs no Ray: a `PolicyBundle` (or any
+`obs [B, D] -> action [B, 2]` function) is enough.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from alignadv.rl.bundle import PolicyBundle
+from alignadv.scenario.types import Scenario
+from alignadv.sim import core
+from alignadv.sim.config import SimConfig
+from alignadv.sim.env_pool import ScenarioPool, resolve_observation
+from alignadv.sim.metrics import episode_metrics
+
+ActionFn = Callable[[NDArray[np.float32]], NDArray[np.float32]]
+"""obs float32[B, D] -> action float32[B, 2] in env units ([steering, throttle_brake] in [-1, 1])."""
+SUMMARY_KEYS = {
+    "crash_rate": "crash",
+    "rc": "route_completion",
+    "reward": "reward",
+    "cost": "cost",
+    "success_rate": "success",
+    "out_of_road_rate": "out_of_road",
+    "length": "length",
+}
+"""Summary name -> per-episode metric averaged over the scenarios."""
+
+
+@dataclass
+class EvalReport:
+    """Summary means over the M scenarios + one row per scenario (`EpisodeMetrics.records` with ids)."""
+
+    summary: dict[str, float]
+    rows: list[dict[str, Any]]
+    gifs: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"summary": self.summary, "rows": self.rows, "gifs": self.gifs, "seconds": self.seconds}
+
+
+def bundle_policy(bundle: PolicyBundle) -> ActionFn:
+    """The bundle's deterministic actor as an env-unit action function."""
+    return lambda obs: bundle.to_env_units(bundle.act(obs))
+
+
+def evaluate_policy(
+    policy: ActionFn | PolicyBundle,
+    scenarios: Sequence[Scenario],
+    *,
+    observation: str = "cat",
+    sim_config: SimConfig | None = None,
+    gif: int = 0,
+    gif_dir: str | Path | None = None,
+) -> EvalReport:
+    """One deterministic episode per scenario; summary + rows (+ `gif` GIFs under `gif_dir`)."""
+    started = time.perf_counter()
+    act = bundle_policy(policy) if isinstance(policy, PolicyBundle) else policy
+    cfg = sim_config or SimConfig()
+    pool = ScenarioPool(scenarios, cfg, resolve_observation(observation))
+    if pool.observer is None:
+        raise ValueError("evaluation needs an observation preset")
+    state = core.reset(pool.batch, cfg, rows=np.arange(len(pool.ids), dtype=np.int32), record_trace=gif > 0)
+    crashes: list[list[tuple[int, int]]] = [[] for _ in pool.ids]
+    while not state.done.all():
+        action = np.asarray(act(pool.observer(pool.batch, state)), np.float32).reshape(len(pool.ids), 2)
+        state, info = core.step(pool.batch, state, action, cfg)
+        if gif > 0:
+            _note_crashes(crashes, info, state, pool)
+    rows = episode_metrics(state).records(pool.ids)
+    summary = {name: float(np.mean([r[key] for r in rows])) for name, key in SUMMARY_KEYS.items()}
+    summary["num_scenarios"] = float(len(rows))
+    gifs = _write_gifs(state, pool, crashes, gif, gif_dir) if gif > 0 else []
+    return EvalReport(summary, rows, gifs, time.perf_counter() - started)
+
+
+def _note_crashes(crashes: list[list[tuple[int, int]]], info: Any, state: Any, pool: ScenarioPool) -> None:
+    """Append (frame, agent index in the scenario or -1) for every row that crashed this step."""
+    for i in np.flatnonzero(info.crash):
+        slot = int(info.collided_agent[i])
+        agent = int(pool.batch.agent_index[i, slot]) if slot >= 0 else -1
+        crashes[i].append((int(state.t[i]), agent))
+
+
+def _write_gifs(
+    state: Any, pool: ScenarioPool, crashes: list[list[tuple[int, int]]], n: int, gif_dir: str | Path | None
+) -> list[str]:
+    from alignadv.sim.render_rollout import Rollout, render_rollout_gif
+
+    if gif_dir is None:
+        raise ValueError("gif > 0 needs gif_dir")
+    assert state.trace is not None
+    out = []
+    for i, s in enumerate(pool.scenarios[:n]):
+        trace = state.trace[i, : s.num_frames].copy()
+        simulated = np.flatnonzero(np.all(np.isfinite(trace), axis=1))
+        r = Rollout(s, trace, tuple(crashes[i]), int(simulated[0]), int(simulated[-1]))
+        out.append(str(render_rollout_gif(r, Path(gif_dir) / f"{s.id}.gif")))
+    return out
