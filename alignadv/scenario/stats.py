@@ -65,7 +65,8 @@ def point_polyline_distance(points: NDArray[Any], polyline: NDArray[Any]) -> NDA
     ax, ay = line[:-1, 0], line[:-1, 1]  # segment starts [K-1]
     dx, dy = np.diff(line[:, 0]), np.diff(line[:, 1])  # segment vectors [K-1]
     seg_len2 = dx * dx + dy * dy
-    inv_len2 = np.divide(1.0, seg_len2, out=np.zeros_like(seg_len2), where=seg_len2 > 0.0)
+    # segments shorter than 1 um are points: 1 / (tiny length^2) would overflow to inf and give NaN
+    inv_len2 = np.divide(1.0, seg_len2, out=np.zeros_like(seg_len2), where=seg_len2 > 1e-12)
     out = np.empty(len(pts))
     step = max(1, _CHUNK_ELEMENTS // len(dx))
     for lo in range(0, len(pts), step):  # blocks of points, not frames: bounds the [p, K-1] temporaries

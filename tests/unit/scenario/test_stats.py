@@ -236,3 +236,9 @@ def test_stats_on_real_files(real_files: list) -> None:
             assert idx != s.sdc_index and s.agents.type[idx] == AgentType.VEHICLE
             assert s.agents.valid[idx, s.current_index]
     assert summarize([load_scenario(p) for p in real_files[:3]])["num_scenarios"] == 3
+
+
+def test_point_polyline_distance_tiny_segment_is_finite() -> None:
+    """A segment of length ~1e-160 (found by hypothesis) must not produce NaN."""
+    line = np.array([[0.0, 1.0], [0.0, 0.0], [0.0, 3.3977628738438774e-160]])
+    np.testing.assert_allclose(point_polyline_distance(np.array([[0.0, 0.0]]), line), [0.0])
