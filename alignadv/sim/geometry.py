@@ -169,19 +169,8 @@ def pairwise_overlaps(
     idx = np.nonzero(cand)
     if len(idx[0]):
         lead, i, j = idx[:-2], idx[-2], idx[-1]
-        hi, hj = heading[(*lead, i)], heading[(*lead, j)]
-        si, sj = size[(*lead, i)], size[(*lead, j)]
-        out[idx] = sat_overlap(
-            d[idx][..., 0],
-            d[idx][..., 1],
-            np.cos(hi),
-            np.sin(hi),
-            si[..., 0] * 0.5,
-            si[..., 1] * 0.5,
-            np.cos(hj),
-            np.sin(hj),
-            sj[..., 0] * 0.5,
-            sj[..., 1] * 0.5,
+        out[idx] = boxes_overlap(
+            xy[(*lead, i)], heading[(*lead, i)], size[(*lead, i)], xy[(*lead, j)], heading[(*lead, j)], size[(*lead, j)]
         )
     return out
 
