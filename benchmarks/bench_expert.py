@@ -1,15 +1,19 @@
 """Expert verdict throughput (issue 5): one scenario × K = 32 candidates, and the whole training split.
 
 Measured in one run on this machine (shared, 2 cores; nothing is asserted about time):
-(1) full rule-expert verdicts (`evaluate(..., ensemble=False)`: batch build, context, closed-loop
-rollout, metrics) for K = 32 perturbed candidates of one synthesised scenario, episodes capped at
-80 steps (target <= 50 ms); (2) the same for all 382 × 32 pairs of the training split
-(synthesize(480, seed=0)[:382]; target <= 20 s), and the ensemble on top (the search expert runs
-only on pairs the rule expert fails); (3) the peer: a one-at-a-time Python loop of
-`evaluate([s], [[v]])` over a subset of the same pairs, scaled to the whole split (stated in the
-result), giving the batched / loop ratio. Expert-steps/s counts simulated ego steps (one expert
-decision each). Candidates are `perturbed_candidates` (time-shifted, offset, speed-scaled copies of
-the adversary candidate's logged future); building them is timed separately.
+(0) the one-time compile of the expert kernel (numba, cached on disk afterwards; the benchmark
+clears nothing, so with a cache on disk it is the cache load);
+(1) full rule-expert verdicts (batch build, context, closed-loop rollout through
+`sim.decoupled.rollout`, metrics) for K = 32 perturbed candidates of one synthesised scenario,
+episodes capped at 80 steps (target <= 50 ms), and the same rollout stepped world-and-ego together
+by `sim.core.rollout` (the peer for the decoupling); (2) the same for all 382 × 32 pairs of the
+training split (synthesize(480, seed=0)[:382]; target <= 20 s), with the kernel on one thread and
+on numba's threads, and the ensemble on top (the search expert runs only on pairs the rule expert
+fails); (3) the peer: a one-at-a-time Python loop of `evaluate([s], [[v]])` over a subset of the
+same pairs, scaled to the whole split (stated in the result), giving the batched / loop ratio.
+Expert-steps/s counts simulated ego steps (one expert decision each). Candidates are
+`perturbed_candidates` (time-shifted, offset, speed-scaled copies of the adversary candidate's logged
+future); building them is timed separately.
 """
 
 from __future__ import annotations
@@ -18,15 +22,19 @@ import time
 from dataclasses import replace
 from typing import Any
 
+import numba
 import numpy as np
 
+from alignadv.expert import rule
 from alignadv.expert.candidates import perturbed_candidates
 from alignadv.expert.config import ExpertConfig
 from alignadv.expert.context import ExpertContext
 from alignadv.expert.evaluate import evaluate, run_rule_expert
 from alignadv.expert.rows import candidate_batch
+from alignadv.expert.rule import RuleExpert
 from alignadv.scenario.synth.generate import synthesize
 from alignadv.sim.config import SimConfig
+from alignadv.sim.core import reset, rollout
 
 K = 32
 
@@ -47,6 +55,15 @@ def _one_scenario(scenarios: list, repeats: int) -> dict[str, Any]:
     t_default = time.perf_counter()
     evaluate([s], [cands], ensemble=False)
     default_s = time.perf_counter() - t_default
+    stepwise = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        batch = candidate_batch([s], [cands])
+        ctx = ExpertContext.build(batch, [s], ExpertConfig(), np.zeros(K, np.intp))
+        capped = replace(sim, truncate_at_log_end=True)
+        expert = RuleExpert(batch, ctx, sim_config=capped)
+        rollout(batch, expert, capped, state=reset(batch, capped), max_steps=80)
+        stepwise.append(time.perf_counter() - t0)
     best = min(times)
     return {
         "scenario": s.id,
@@ -55,6 +72,8 @@ def _one_scenario(scenarios: list, repeats: int) -> dict[str, Any]:
         "verdicts_80_steps_ms": round(best * 1e3, 1),
         "verdicts_80_steps_ms_median": round(float(np.median(times)) * 1e3, 1),
         "evaluate_default_ms": round(default_s * 1e3, 1),
+        "stepwise_core_rollout_ms": round(min(stepwise) * 1e3, 1),
+        "decoupled_over_stepwise_speedup": round(min(stepwise) / best, 2),
         "target_ms": 50,
         "expert_steps_per_s": round(steps / best),
     }
@@ -66,8 +85,14 @@ def _split(scenarios: list, loop_n: int) -> dict[str, Any]:
     cands = [perturbed_candidates(s, K) for s in scenarios]
     build_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    rule = evaluate(scenarios, cands, ensemble=False)
+    rule.PARALLEL_MIN_ROWS, default_min = 1 << 30, rule.PARALLEL_MIN_ROWS  # one thread
+    serial = evaluate(scenarios, cands, ensemble=False)
+    serial_s = time.perf_counter() - t0
+    rule.PARALLEL_MIN_ROWS = default_min
+    t0 = time.perf_counter()
+    verdicts = evaluate(scenarios, cands, ensemble=False)
     rule_s = time.perf_counter() - t0
+    assert np.array_equal(serial.solvable, verdicts.solvable)
     t0 = time.perf_counter()
     ens = evaluate(scenarios, cands)
     ens_s = time.perf_counter() - t0
@@ -78,14 +103,16 @@ def _split(scenarios: list, loop_n: int) -> dict[str, Any]:
     for j in pick:
         i, k = pairs[int(j)]
         one = evaluate([scenarios[i]], [[cands[i][k]]], ensemble=False)
-        same &= one.verdict(0, 0) == rule.verdict(i, k)
+        same &= one.verdict(0, 0) == verdicts.verdict(i, k)
     loop_s = (time.perf_counter() - t0) * len(pairs) / len(pick)
-    r = rule.by_expert["rule"]
+    r = verdicts.by_expert["rule"]
     return {
         "scenarios": len(scenarios),
         "pairs": len(pairs),
         "candidate_build_s": round(build_s, 2),
         "rule_verdicts_s": round(rule_s, 2),
+        "rule_verdicts_one_thread_s": round(serial_s, 2),
+        "kernel_threads": numba.get_num_threads(),
         "target_s": 20,
         "ensemble_verdicts_s": round(ens_s, 2),
         "rule_solvable": round(float(r.solvable.mean()), 4),
@@ -98,17 +125,31 @@ def _split(scenarios: list, loop_n: int) -> dict[str, Any]:
     }
 
 
+def _compile_s() -> float:
+    """Seconds of the first kernel call in this process (compile, or load from numba's on-disk cache)."""
+    s = synthesize(1, seed=0)
+    t0 = time.perf_counter()
+    evaluate(s, [[None]], ensemble=False)  # serial kernel
+    b = candidate_batch(s * 2, [[None]] * 2)
+    ctx = ExpertContext.build(b, s * 2, ExpertConfig(), np.zeros(2, np.intp))
+    RuleExpert(b, ctx, parallel=True)(reset(b))  # the threaded variant
+    return time.perf_counter() - t0
+
+
 def run(quick: bool = False) -> dict[str, Any]:
+    compile_s = _compile_s()
     scenarios = synthesize(48 if quick else 480, seed=0)
     train = scenarios[: 40 if quick else 382]
     one, split = _one_scenario(scenarios, 3 if quick else 7), _split(train, 16 if quick else 128)
     headline = (
-        f"K=32 x 80 steps {one['verdicts_80_steps_ms']} ms (target 50); {split['pairs']} pairs "
+        f"K=32 x 80 steps {one['verdicts_80_steps_ms']} ms (target 50; stepwise world "
+        f"{one['stepwise_core_rollout_ms']} ms); {split['pairs']} pairs "
         f"{split['rule_verdicts_s']} s rule / {split['ensemble_verdicts_s']} s ensemble (target 20); "
         f"{split['batched_over_loop_speedup']}x one-at-a-time loop; {one['expert_steps_per_s']} expert-steps/s"
     )
     return {
         "headline": headline,
+        "kernel_first_call_s": round(compile_s, 2),
         "one_scenario": one,
         "train_split": split,
         "note": "loop time measured on loop_pairs_measured random pairs and scaled linearly to all pairs",

@@ -29,10 +29,6 @@ class ExpertConfig:
     box_margin: float = 0.35
     """m added to the ego's half length and half width in the forecast test: ≥ half the 0.2 s travel of a
     3.5 m/s relative speed, and a safety buffer against the forecast's model error."""
-    prefilter_slack: float = 1.0
-    """m added to the reach of the distance prefilter (both bounding circles + both speeds × half a sample gap)."""
-    prefilter_every: int = 3
-    """Overlap checks (0.6 s) between the prefilter's distance samples: 5 samples over H instead of 15 SAT checks."""
 
     # ---- reference speed
     perception_radius: float = 50.0

@@ -24,9 +24,10 @@ from alignadv.expert.context import ExpertContext
 from alignadv.expert.rows import candidate_batch
 from alignadv.expert.rule import RuleExpert
 from alignadv.scenario.types import AdversarialVariant, Scenario, Verdict
+from alignadv.sim import decoupled
 from alignadv.sim.batch import RowCache, ScenarioBatch
 from alignadv.sim.config import SimConfig
-from alignadv.sim.core import reset, rollout
+from alignadv.sim.core import reset
 from alignadv.sim.metrics import episode_metrics
 from alignadv.sim.state import SimState
 
@@ -81,12 +82,14 @@ def run_rule_expert(
     record_trace: bool = False,
     max_steps: int | None = None,
 ) -> SimState:
-    """Closed-loop rollout of π_expert on every batch row until done (or `max_steps`); the final SimState."""
+    """Closed-loop rollout of π_expert on every batch row until done (or `max_steps`); the final SimState.
+
+    The expert reads only the ego's own state, so the ego-first `sim.decoupled.rollout` runs it (the same
+    final state as `sim.core.rollout`, tested)."""
     sim_config = sim_config or SimConfig()
     expert = RuleExpert(batch, context, config, sim_config)
     state = reset(batch, sim_config, record_trace=record_trace)
-    final, _ = rollout(batch, expert, sim_config, state=state, max_steps=max_steps)
-    return final
+    return decoupled.rollout(batch, expert, sim_config, state=state, max_steps=max_steps)
 
 
 Runner = Callable[[ScenarioBatch, ExpertContext, ExpertConfig, SimConfig], SimState]

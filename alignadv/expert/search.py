@@ -21,9 +21,10 @@ from numpy.typing import NDArray
 
 from alignadv.expert.config import ExpertConfig
 from alignadv.expert.context import ExpertContext, route_points
+from alignadv.sim import decoupled
 from alignadv.sim.batch import ScenarioBatch
 from alignadv.sim.config import SimConfig
-from alignadv.sim.core import reset, rollout
+from alignadv.sim.core import reset
 from alignadv.sim.dynamics import steering_for_curvature, throttle_for_acceleration
 from alignadv.sim.state import SimState
 
@@ -84,7 +85,7 @@ def search_runner(batch: ScenarioBatch, context: ExpertContext, config: ExpertCo
     plan = np.tile(np.arange(p), b)
     follower = PlanFollower(batch, context, plan, config, sim)
     state = reset(batch, sim, rows=rows)
-    final, _ = rollout(batch, follower, sim, state=state)
+    final = decoupled.rollout(batch, follower, sim, state=state)  # the follower reads only the ego's state
     solvable = ~final.crash & (final.rc >= F32(config.eta_rc))
     score = solvable * 4.0 + (~final.crash) * 2.0 + final.rc  # lexicographic: solvable, no crash, RC
     best = np.argmax(score.reshape(b, p), axis=1) + np.arange(b) * p

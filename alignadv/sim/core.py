@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from alignadv.sim.batch import ScenarioBatch, agents_at
+from alignadv.sim.batch import AgentFrame, ScenarioBatch, agents_at
 from alignadv.sim.config import SimConfig, replay_config
 from alignadv.sim.contacts import Contacts, Ego, contacts, ego_half_extent, eligible_agents, presence
 from alignadv.sim.dynamics import apply_action
@@ -168,22 +168,55 @@ def _evaluate(
     batch: ScenarioBatch, state: SimState, pose: tuple[NDArray, NDArray, NDArray], act: NDArray, config: SimConfig
 ) -> _Outcome:
     """The world at t + 1 around the moved ego `pose` = (xy, heading, speed): contacts, route, events, reward."""
-    xy, heading, speed = pose
+    xy = pose[0]
     rows, last = state.row, batch.last_frame[state.row]
     t1 = np.minimum(state.t + 1, last).astype(np.int32)
-    cs = np.stack([np.cos(heading), np.sin(heading)], axis=-1).astype(F32)
-    ego = Ego(xy, cs, ego_half_extent(batch, rows, config), speed)
+    ego = moved_ego(batch, rows, pose, config)
     frame = agents_at(batch, rows, t1, state.identity_rows)
-    dx, dy = frame.x - xy[:, None, 0], frame.y - xy[:, None, 1]
-    d2 = dx * dx + dy * dy
+    dx, dy, d2 = offsets(frame, xy)
     present = presence(frame, state.present, state.eligible, ego, config, dx, dy, d2) & (state.t + 1 <= last)[:, None]
-    c = contacts(batch, rows, frame, present, ego, config, dx, dy, d2)
     loc = localize(batch.route, xy, rows)
+    return outcome(batch, rows, t1, pose, act, frame, present, ego, (dx, dy, d2), loc, state.route_long, config)
+
+
+def moved_ego(
+    batch: ScenarioBatch, rows: NDArray[np.int32], pose: tuple[NDArray, NDArray, NDArray], config: SimConfig
+) -> Ego:
+    """The ego box of `pose` = (xy [B, 2], heading [B], speed [B]) on batch rows `rows`."""
+    xy, heading, speed = pose
+    cs = np.stack([np.cos(heading), np.sin(heading)], axis=-1).astype(F32)
+    return Ego(xy, cs, ego_half_extent(batch, rows, config), speed)
+
+
+def offsets(frame: AgentFrame, xy: NDArray[np.float32]) -> tuple[NDArray, NDArray, NDArray]:
+    """(dx, dy, d2) [B, N]: agent centres minus the ego centre xy [B, 2] (m) and the squared distance."""
+    dx, dy = frame.x - xy[:, None, 0], frame.y - xy[:, None, 1]
+    return dx, dy, dx * dx + dy * dy
+
+
+def outcome(
+    batch: ScenarioBatch,
+    rows: NDArray[np.int32],
+    t1: NDArray[np.int32],
+    pose: tuple[NDArray, NDArray, NDArray],
+    act: NDArray,
+    frame: AgentFrame,
+    present: NDArray[np.bool_],
+    ego: Ego,
+    d: tuple[NDArray, NDArray, NDArray],
+    loc: Localization,
+    long_prev: NDArray[np.float32],
+    config: SimConfig,
+) -> _Outcome:
+    """Contacts, events, reward and cost of the ego `pose` among the `present` agents of `frame` (any rows, any
+    frames: `sim.decoupled` evaluates many steps of many environments in one call)."""
+    _, heading, speed = pose
+    c = contacts(batch, rows, frame, present, ego, config, *d)
     ev = _events(batch, rows, loc, c, t1, config)
     on_line = (c.on_white | c.on_yellow) & config.on_lane_line_check
     terms = step_reward(
         long_now=loc.long,
-        long_prev=state.route_long,
+        long_prev=long_prev,
         lat=loc.lat,
         heading=heading,
         ref_heading=loc.ref_heading,
@@ -198,7 +231,7 @@ def _evaluate(
         cfg=config,
     )
     cost = step_cost(c.crash_vehicle, c.crash_object, c.crash_human, ev["oor_lat"], config)
-    return _Outcome(t1, xy, heading, speed, act, present, c, loc, ev, on_line, terms, cost)
+    return _Outcome(t1, pose[0], heading, speed, act, present, c, loc, ev, on_line, terms, cost)
 
 
 def _keep(active: NDArray[np.bool_] | None, new: NDArray, old: NDArray) -> NDArray:

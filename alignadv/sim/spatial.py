@@ -101,13 +101,13 @@ class SegmentGrid:
 
     def take_rows(self, rows: NDArray[np.integer]) -> SegmentGrid:
         """The grid of a batch made of `rows` (renumbered 0..len(rows)-1)."""
-        row_of = self.keys >> 32
-        parts = []
-        for new, old in enumerate(np.asarray(rows)):
-            sel = np.flatnonzero(row_of == old)
-            parts.append(((self.keys[sel] & 0xFFFFFFFF) | (np.int64(new) << 32), self.members[sel]))
-        keys = np.concatenate([p[0] for p in parts])
-        members = np.concatenate([p[1] for p in parts])
+        rows = np.asarray(rows, np.int64)
+        row_of = self.keys >> 32  # keys are sorted, so each row's cells are one contiguous run
+        lo = np.searchsorted(row_of, rows, side="left")
+        n = np.searchsorted(row_of, rows, side="right") - lo
+        idx = np.repeat(lo - np.cumsum(n) + n, n) + np.arange(int(n.sum()))
+        keys = (self.keys[idx] & 0xFFFFFFFF) | (np.repeat(np.arange(len(rows), dtype=np.int64), n) << 32)
+        members = self.members[idx]
         if not len(keys):
             keys, members = np.array([-1], np.int64), np.full((1, self.members.shape[1]), -1, np.int32)
         counts = (members >= 0).sum(axis=1).astype(np.int32)

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from alignadv.expert.evaluate import evaluate
-from alignadv.expert.rule import flow_speed, turn_ahead
 from alignadv.scenario.scenarionet import read_scenarionet_file
 from alignadv.scenario.synth.generate import synthesize
+from tests.unit.expert.numpy_rule import flow_speed, turn_ahead
 
 RESULTS = Path(__file__).resolve().parents[3] / "results" / "expert"
 

@@ -1,10 +1,10 @@
-"""Forecast-based threat detection of the rule expert (paper appendix, "proactive collision warning").
+"""Test oracle: forecast-based threat detection of the rule expert, vectorised in NumPy (see numpy_rule.py).
 
 The ego's own future comes from the kinematic bicycle at its current steering (a constant-curvature
 arc, closed form in time) under a few longitudinal profiles at once (keep speed, full throttle);
 the background agents' future is privileged: their logged (or adversarial) states over the horizon
-H. Pairs are prefiltered by distance at the current frame, then every remaining (ego profile,
-agent, forecast frame) triple gets an exact oriented-box (separating-axis) test. The earliest
+H. Every given (ego profile, agent, forecast frame) triple gets an exact oriented-box
+(separating-axis) test. The earliest
 overlap per row and profile names the threatening agent. No Python loop runs over rows, agents or
 forecast steps; this module never changes a state.
 """
@@ -63,46 +63,6 @@ class Threats:
 
     first: NDArray[np.int32]
     agent: NDArray[np.int32]
-
-
-def candidate_pairs(
-    batch: ScenarioBatch,
-    rows: NDArray[np.int32],
-    t: NDArray[np.int32],
-    ego_future: tuple[NDArray[np.float32], NDArray[np.float32]],
-    speed: NDArray[np.float32],
-    eligible: NDArray[np.bool_],
-    ego_radius: float,
-    config: ExpertConfig,
-) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """(environment index, agent slot) of the pairs that can meet within the horizon (distance prefilter).
-
-    Sampled every `prefilter_every` checks, centred so every check is at most every // 2 checks from a
-    sample: a pair is kept when the agent, at a sample frame, is within both bounding radii (`ego_radius` m,
-    margin included) + slack + (both speeds) × half the sampling interval of the ego's forecast centre
-    (any profile); between samples neither box can move farther than that, so no overlap is missed.
-    Dense over [B, N] (one contiguous gather per row), which beats a gathered pair list here.
-    """
-    fut_xy = ego_future[0]  # [B, P, H, 2]
-    h = fut_xy.shape[2]
-    every = config.prefilter_every
-    samples = np.unique(np.append(np.arange(every // 2, h, every), h - 1))
-    half_gap = 0.5 * every * config.check_stride * 0.1  # s, >= the time from any check to its nearest sample
-    last = batch.last_frame[rows]
-    v_max = np.maximum(speed, F32(config.v_max))  # the ego's speed bound over the horizon
-    base_reach = ego_radius + batch.agent_radius[rows] + config.prefilter_slack
-    close = np.zeros(eligible.shape, dtype=bool)
-    for c in samples:  # a handful of samples, not the forecast steps
-        frame = np.minimum(t + (c + 1) * config.check_stride, last)
-        a_xy = batch.agent_xy[rows, frame]
-        a_v = batch.agent_vel[rows, frame]
-        reach = base_reach + (np.hypot(a_v[..., 0], a_v[..., 1]) + v_max[:, None]) * half_gap
-        dx = a_xy[:, None, :, 0] - fut_xy[:, :, c, None, 0]
-        dy = a_xy[:, None, :, 1] - fut_xy[:, :, c, None, 1]
-        near = (dx * dx + dy * dy < (reach * reach)[:, None]).any(axis=1)
-        close |= batch.agent_valid[rows, frame] & near
-    env, slot = np.nonzero(close & eligible)
-    return env, slot
 
 
 def detect_threats(
