@@ -34,7 +34,7 @@ from alignadv.errors import ScenarioValidationError
 from alignadv.scenario.types import AdversarialVariant, AgentType, Scenario, apply_variant
 from alignadv.sim.geometry import segments_as_boxes
 from alignadv.sim.map_segments import BoundaryKind, boundary_segments, polyline_segments
-from alignadv.sim.route import Route, checkpoints, metadrive_reference_line, route_cells
+from alignadv.sim.route import Route, checkpoints, metadrive_reference_line
 from alignadv.sim.spatial import SegmentGrid, cell_members
 
 F32 = np.float32
@@ -63,7 +63,6 @@ class RowData:
     ego_log_size: NDArray[np.float32]
     line: NDArray[np.float64]
     marks: NDArray[np.float64]
-    line_cells: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int32]]
     edges: NDArray[np.float32]
     edge_type: NDArray[np.int16]
     lines: NDArray[np.float32]
@@ -169,7 +168,6 @@ def build_row(
         ego_log_size=ego_size.astype(F32),
         line=line,
         marks=checkpoints(line),
-        line_cells=route_cells(line),
         edges=edges,
         edge_type=s.map.road_edges.types[edge_owner].astype(np.int16),
         lines=lines,
@@ -357,7 +355,7 @@ class ScenarioBatch:
             ego_valid=ego_valid,
             ego_fill=_fill_index(ego_valid),
             ego_log_size=np.stack([r.ego_log_size for r in rows]),
-            route=Route.stack([r.line for r in rows], [r.marks for r in rows], [r.line_cells for r in rows]),
+            route=Route.stack([r.line for r in rows], [r.marks for r in rows]),
             edges=segs["edges"],
             edge_mask=masks["edges"],
             edge_type=_stack([r.edge_type for r in rows], 0, segs["edges"].shape[1]),

@@ -19,11 +19,8 @@ rc = clip(rc_raw, 0, 1). The reference heading at `long` (`heading_theta_at`) is
 the first segment whose end arclength exceeds long (the last one past the end).
 
 `Route` stacks B such lines, padded, with precomputed segment arrays; functions here are batched
-over rows and must never loop over rows or segments at step time. The nearest-segment search is
-exact but indexed: a uniform grid (`spatial.py`) lists every segment within `ROUTE_GRID_INFLATE_M`
-of each cell; when the nearest listed segment is within that margin no other can be nearer (ties
-resolve to the lowest index as in MetaDrive, because cell members are sorted), otherwise the row
-falls back to testing all of its segments.
+over rows. The nearest-segment search of `localize` runs in a compiled loop over each row's real
+segments (`kernels.localize_rows`, bit-for-bit `geometry.project_on_segments`, its oracle in tests).
 """
 
 from __future__ import annotations
@@ -34,8 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from alignadv.sim.geometry import project_on_segments
-from alignadv.sim.spatial import SegmentGrid, cell_members
+from alignadv.sim import kernels
 
 F32 = np.float32
 DECIMATION_M = 1.0
@@ -44,10 +40,6 @@ STATIC_SEGMENT_M = 0.1
 """Length of MetaDrive's fake segment (along +x) for a path without any segment (m)."""
 CHECKPOINT_SPACING_M = 2.0
 """TrajectoryNavigation.DISCRETE_LEN: navigation checkpoints every 2 m along the line."""
-ROUTE_GRID_CELL_M = 8.0
-"""Cell size of the route-segment grid, metres."""
-ROUTE_GRID_INFLATE_M = 6.0
-"""A segment is listed in every cell within this distance (m); nearer-than-this answers are exact."""
 _ROW_SPAN_M = float(2**16)
 """Row offset (m) that makes the per-row arclengths one sorted float64 array (routes are < 65 km)."""
 MIN_LENGTH_GUARD_M = 1e-6
@@ -104,12 +96,6 @@ def checkpoints(vertices: NDArray[np.float64]) -> NDArray[np.float64]:
     return point_at(vertices, s)
 
 
-def route_cells(vertices: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int32]]:
-    """The route-grid table of one reference line (spatial.cell_members of its segments)."""
-    segs = np.stack([vertices[:-1], vertices[1:]], axis=1).astype(F32)
-    return cell_members(segs, ROUTE_GRID_CELL_M, ROUTE_GRID_INFLATE_M)
-
-
 @dataclass(frozen=True, eq=False)
 class Route:
     """B reference lines (MetaDrive PointLanes), padded to R vertices / R − 1 segments.
@@ -123,8 +109,6 @@ class Route:
     seg_mask:    bool[B, R-1], real segments.
     checkpoints: float32[B, C, 2] navigation checkpoints (every 2 m, then the end), padded with the end;
     num_checkpoints: int32[B].
-    seg_table:   float32[B, R-1, 6], (start x, start y, dir x, dir y, length, cum) packed for one gather per step.
-    grid:        SegmentGrid of the segments (module docstring).
     flat_end:    float64[B * (R-1)], row * 2^16 m + arclength at each segment end (padding: the length).
     """
 
@@ -140,8 +124,6 @@ class Route:
     seg_mask: NDArray[np.bool_]
     checkpoints: NDArray[np.float32]
     num_checkpoints: NDArray[np.int32]
-    seg_table: NDArray[np.float32]
-    grid: SegmentGrid
     flat_end: NDArray[np.float64]
 
     def __post_init__(self) -> None:
@@ -154,12 +136,8 @@ class Route:
         cls,
         lines: list[NDArray[np.float64]],
         marks: list[NDArray[np.float64]],
-        cells: list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int32]]] | None = None,
     ) -> Route:
-        """Pad B lines (`metadrive_reference_line` output) and their `checkpoints` into one Route.
-
-        cells: each line's `route_cells` table (computed here when None).
-        """
+        """Pad B lines (`metadrive_reference_line` output) and their `checkpoints` into one Route."""
         b = len(lines)
         r = max(len(v) for v in lines)
         c = max(len(m) for m in marks)
@@ -175,8 +153,6 @@ class Route:
         unit = np.where(seg_mask[..., None], seg / np.where(seg_len > 0, seg_len, 1.0)[..., None], [1.0, 0.0])
         seg_len = np.where(seg_mask, seg_len, 0.0)
         cumlen = np.concatenate([np.zeros((b, 1)), np.cumsum(seg_len, axis=1)], axis=1)
-        tables = cells if cells is not None else [route_cells(v) for v in lines]
-        grid = SegmentGrid.stack(tables, ROUTE_GRID_CELL_M, ROUTE_GRID_INFLATE_M)
         seg_end = cumlen[:, 1:].astype(F32).astype(np.float64)
         return cls(
             points=points.astype(F32),
@@ -191,20 +167,15 @@ class Route:
             seg_mask=seg_mask,
             checkpoints=cps.astype(F32),
             num_checkpoints=np.array([len(m) for m in marks], dtype=np.int32),
-            seg_table=np.concatenate([points[:, :-1], unit, seg_len[..., None], cumlen[:, :-1, None]], axis=-1).astype(
-                F32
-            ),
-            grid=grid,
             flat_end=(seg_end + np.arange(b)[:, None] * _ROW_SPAN_M).reshape(-1),
         )
 
     def take(self, rows: NDArray[np.integer]) -> Route:
         """The routes of `rows` (a gather along B, rows renumbered)."""
         rows = np.asarray(rows)
-        values = {k: getattr(self, k)[rows] for k in self.__dataclass_fields__ if k not in ("grid", "flat_end")}
+        values = {k: getattr(self, k)[rows] for k in self.__dataclass_fields__ if k != "flat_end"}
         seg_end = self.flat_end.reshape(len(self.count), -1)[rows] - rows[:, None] * _ROW_SPAN_M
         values["flat_end"] = (seg_end + np.arange(len(rows))[:, None] * _ROW_SPAN_M).reshape(-1)
-        values["grid"] = self.grid.take_rows(rows)
         return Route(**values)
 
 
@@ -239,50 +210,15 @@ def heading_at(route: Route, long: NDArray[np.float32], rows: NDArray[np.integer
     return route.seg_heading[rows, idx]
 
 
-def _nearest_in_cells(
-    route: Route, rows: NDArray[np.intp], xy: NDArray[np.float32]
-) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """Nearest listed segment per row: (segment index, along m, left offset m, exact?) [B]."""
-    slots = route.grid.query(rows, xy)  # [B, K]
-    ok = slots >= 0
-    k = np.maximum(slots, 0)
-    n_seg = route.seg_table.shape[1]
-    tab = np.take(route.seg_table.reshape(-1, 6), rows[:, None] * n_seg + k, axis=0)  # [B, K, 6]
-    dx = xy[:, None, 0] - tab[..., 0]
-    dy = xy[:, None, 1] - tab[..., 1]
-    along = dx * tab[..., 2] + dy * tab[..., 3]
-    left = dy * tab[..., 2] - dx * tab[..., 3]
-    over = along - np.clip(along, 0.0, tab[..., 4])
-    dist2 = np.where(ok, left * left + over * over, np.inf)
-    best = np.argmin(dist2, axis=1)
-    i = np.arange(len(rows))
-    exact = dist2[i, best] <= F32(route.grid.inflate) ** 2
-    return k[i, best], along[i, best], left[i, best], exact
-
-
 def localize(route: Route, xy: NDArray[np.float32], rows: NDArray[np.integer] | None = None) -> Localization:
     """Project ego centres float32[B, 2] on the reference lines of route rows `rows` [B] (default: row i, point i)."""
     rows = np.arange(len(xy), dtype=np.intp) if rows is None else np.asarray(rows, dtype=np.intp)
-    seg, along, left, exact = _nearest_in_cells(route, rows.astype(np.intp), xy)
-    if not exact.all():  # far from the line (or beyond the grid margin): search every segment of those rows
-        far = np.flatnonzero(~exact)
-        r = rows[far]
-        _, _, seg_far = project_on_segments(
-            xy[far], route.seg_start[r], route.seg_dir[r], route.seg_len[r], route.seg_cum[r], route.seg_mask[r]
-        )
-        seg = seg.copy()
-        seg[far] = seg_far
-        d = xy[far] - route.seg_start[r, seg_far]
-        u = route.seg_dir[r, seg_far]
-        along, left = along.copy(), left.copy()
-        along[far] = d[:, 0] * u[:, 0] + d[:, 1] * u[:, 1]
-        left[far] = d[:, 1] * u[:, 0] - d[:, 0] * u[:, 1]
-    long = (route.seg_cum[rows, seg] + along).astype(F32)
-    rc_raw = (long / np.maximum(route.length[rows], F32(MIN_LENGTH_GUARD_M))).astype(F32)
-    return Localization(
-        long=long,
-        lat=(-left).astype(F32),
-        ref_heading=heading_at(route, long, rows),
-        rc_raw=rc_raw,
-        rc=np.clip(rc_raw, 0.0, 1.0).astype(F32),
-    )
+    b = len(rows)
+    long, lat, heading, rc_raw, rc = (np.empty(b, F32) for _ in range(5))
+    c = np.ascontiguousarray
+    kernels.localize_rows(
+        c(rows), c(xy, dtype=F32), route.seg_start, route.seg_dir, route.seg_len, route.seg_cum, route.seg_mask,
+        route.seg_heading, route.count, route.length, route.flat_end, _ROW_SPAN_M, F32(MIN_LENGTH_GUARD_M),
+        long, lat, heading, rc_raw, rc,
+    )  # fmt: skip
+    return Localization(long=long, lat=lat, ref_heading=heading, rc_raw=rc_raw, rc=rc)

@@ -82,18 +82,23 @@ def test_point_at_and_checkpoints_follow_get_point() -> None:
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 10_000))
-def test_indexed_localisation_equals_brute_force(seed: int) -> None:
+def test_compiled_localisation_equals_numpy_oracle_exactly(seed: int) -> None:
+    """kernels.localize_rows reproduces geometry.project_on_segments bit for bit, far points included."""
     rng = np.random.default_rng(seed)
     heading = np.cumsum(rng.normal(0, 0.15, 120))
     line = np.cumsum(np.stack([np.cos(heading), np.sin(heading)], 1) * rng.uniform(0.3, 2.5, (120, 1)), axis=0)
     r = route_of(line, line[::-1] + 3.0)
     rows = rng.integers(0, 2, 400)
     pts = (line[rng.integers(0, 120, 400)] + rng.normal(0, 4.0, (400, 2))).astype(F32)
+    pts[:20] += rng.normal(0, 300.0, (20, 2)).astype(F32)  # far from the line
     loc = localize(r, pts, rows)
     s, left, _ = project_on_segments(
         pts, r.seg_start[rows], r.seg_dir[rows], r.seg_len[rows], r.seg_cum[rows], r.seg_mask[rows]
     )
-    assert np.allclose(loc.long, s, atol=1e-4) and np.allclose(loc.lat, -left, atol=1e-5)
+    np.testing.assert_array_equal(loc.long, s)
+    np.testing.assert_array_equal(loc.lat, (-left).astype(F32))
+    np.testing.assert_array_equal(loc.ref_heading, heading_at(r, s, rows))
+    np.testing.assert_array_equal(loc.rc, np.clip(s / r.length[rows], 0.0, 1.0).astype(F32))
 
 
 @settings(max_examples=30, deadline=None)
