@@ -29,7 +29,7 @@ from alignadv.expert import rule
 from alignadv.expert.candidates import perturbed_candidates
 from alignadv.expert.config import ExpertConfig
 from alignadv.expert.context import ExpertContext
-from alignadv.expert.evaluate import evaluate, run_rule_expert
+from alignadv.expert.evaluate import evaluate, run_rule_expert, warm_up
 from alignadv.expert.rows import candidate_batch
 from alignadv.expert.rule import RuleExpert
 from alignadv.scenario.synth.generate import synthesize
@@ -125,19 +125,8 @@ def _split(scenarios: list, loop_n: int) -> dict[str, Any]:
     }
 
 
-def _compile_s() -> float:
-    """Seconds of the first kernel call in this process (compile, or load from numba's on-disk cache)."""
-    s = synthesize(1, seed=0)
-    t0 = time.perf_counter()
-    evaluate(s, [[None]], ensemble=False)  # serial kernel
-    b = candidate_batch(s * 2, [[None]] * 2)
-    ctx = ExpertContext.build(b, s * 2, ExpertConfig(), np.zeros(2, np.intp))
-    RuleExpert(b, ctx, parallel=True)(reset(b))  # the threaded variant
-    return time.perf_counter() - t0
-
-
 def run(quick: bool = False) -> dict[str, Any]:
-    compile_s = _compile_s()
+    compile_s = warm_up()
     scenarios = synthesize(48 if quick else 480, seed=0)
     train = scenarios[: 40 if quick else 382]
     one, split = _one_scenario(scenarios, 3 if quick else 7), _split(train, 16 if quick else 128)

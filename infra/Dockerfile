@@ -28,7 +28,11 @@ RUN useradd --create-home --uid 1000 alignadv && mkdir -p /app/runs && chown -R 
 USER alignadv
 
 ENV ALIGNADV_SCENARIONET_DIR=/data/scenarionet \
-    ALIGNADV_RUNS_DIR=/app/runs
+    ALIGNADV_RUNS_DIR=/app/runs \
+    NUMBA_CACHE_DIR=/home/alignadv/.cache/numba
+
+# Compile the numba kernels (expert, route localisation) once, into the image's cache.
+RUN python -m alignadv.expert.evaluate
 
 ENTRYPOINT ["alignadv"]
 CMD ["--help"]

@@ -185,3 +185,26 @@ def evaluate(
         search_ran=ran.reshape(b, k),
         disagreements=disagree,
     )
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's on-disk cache) every kernel a verdict needs; seconds taken.
+
+    Services call this at start so the first request does not pay the one-time compile (a few
+    seconds); `python -m alignadv.expert.evaluate` runs it (the Docker image does, at build time).
+    """
+    import time
+
+    from alignadv.scenario.synth.generate import synthesize
+
+    t0 = time.perf_counter()
+    s = synthesize(1, seed=0)
+    evaluate(s, [[None]])
+    batch = candidate_batch(s * 2, [[None]] * 2)
+    ctx = ExpertContext.build(batch, s * 2, ExpertConfig(), np.zeros(2, np.intp))
+    RuleExpert(batch, ctx, parallel=True)(reset(batch))  # the threaded variant
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    print(f"expert kernels ready in {warm_up():.1f} s")

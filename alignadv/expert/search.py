@@ -13,9 +13,6 @@ experts see the same privileged logs; this one uses them only through the simula
 
 from __future__ import annotations
 
-from dataclasses import fields
-from typing import Any
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -25,6 +22,7 @@ from alignadv.sim import decoupled
 from alignadv.sim.batch import ScenarioBatch
 from alignadv.sim.config import SimConfig
 from alignadv.sim.core import reset
+from alignadv.sim.decoupled import take_state
 from alignadv.sim.dynamics import steering_for_curvature, throttle_for_acceleration
 from alignadv.sim.state import SimState
 
@@ -65,16 +63,6 @@ class PlanFollower:
         return np.stack(
             [steering_for_curvature(kappa, lim), throttle_for_acceleration(accel, state.speed, lim)], axis=-1
         ).astype(F32)
-
-
-def take_state(state: SimState, idx: NDArray[np.intp]) -> SimState:
-    """The environments `idx` of `state` (every per-environment array gathered)."""
-    values: dict[str, Any] = {}
-    for f in fields(state):
-        v = getattr(state, f.name)
-        values[f.name] = v[idx] if isinstance(v, np.ndarray) else v
-    values["identity_rows"] = False
-    return SimState(**values)
 
 
 def search_runner(batch: ScenarioBatch, context: ExpertContext, config: ExpertConfig, sim: SimConfig) -> SimState:

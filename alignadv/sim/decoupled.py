@@ -23,7 +23,8 @@ a handful of array calls per step, phase 2 a few dozen per chunk instead of per 
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -94,7 +95,36 @@ def _chunk(batch: ScenarioBatch, policy: Policy, state: SimState, w: int, config
             rc=loc.rc,
             steps=view.steps + 1,
         )
-    return _fold(batch, state, np.stack(t_prev), xy, heading, speed, act, locs, config)
+    live = np.flatnonzero(~state.done)
+    if len(live) == len(state.row):
+        return _fold(batch, state, np.stack(t_prev), xy, heading, speed, act, locs, config)
+    # rows done before the chunk do not change: evaluate the world for the others only
+    sub = take_state(state, live)
+    loc_sub = [Localization(*(getattr(x, f)[live] for f in Localization.__dataclass_fields__)) for x in locs]
+    new = _fold(
+        batch, sub, np.stack(t_prev)[:, live], [v[live] for v in xy], [v[live] for v in heading],
+        [v[live] for v in speed], [v[live] for v in act], loc_sub, config,
+    )  # fmt: skip
+    merged: dict[str, Any] = {}
+    for f in fields(SimState):
+        old, part = getattr(state, f.name), getattr(new, f.name)
+        if isinstance(old, np.ndarray):
+            out = old.copy()
+            out[live] = part
+            merged[f.name] = out
+        else:
+            merged[f.name] = old
+    return SimState(**merged)
+
+
+def take_state(state: SimState, idx: NDArray[np.intp]) -> SimState:
+    """The environments `idx` of `state` (every per-environment array gathered)."""
+    values = {f.name: getattr(state, f.name) for f in fields(SimState)}
+    for name, v in values.items():
+        if isinstance(v, np.ndarray):
+            values[name] = v[idx]
+    values["identity_rows"] = False
+    return SimState(**values)
 
 
 def _fold(
