@@ -309,25 +309,9 @@ def _decide(
         kappa = tan_d / (p[P_WHEELBASE] * math.sqrt(1.0 + tan_b * tan_b))
         elig = eligible[b]
         first0, agent0 = _threat(
-            rw,
-            tb,
-            last,
-            x,
-            y,
-            h,
-            v,
-            kappa,
-            0.0,
-            elig,
-            agent_xy,
-            agent_heading,
-            agent_valid,
-            agent_half,
-            agent_radius,
-            hl,
-            hw,
-            p,
-        )
+            rw, tb, last, x, y, h, v, kappa, 0.0, elig,
+            agent_xy, agent_heading, agent_valid, agent_half, agent_radius, hl, hw, p,
+        )  # fmt: skip
         brake = evade = False
         if first0 != NO_HIT and (first0 + 1) * stride * dt <= p[P_EMERGENCY]:
             m = agent0
@@ -341,25 +325,9 @@ def _decide(
             brake = not rear
             if rear:  # is the path ahead clear under full throttle (nobody, or only the same rear agent)?
                 first1, agent1 = _threat(
-                    rw,
-                    tb,
-                    last,
-                    x,
-                    y,
-                    h,
-                    v,
-                    kappa,
-                    p[P_MAX_ACCEL],
-                    elig,
-                    agent_xy,
-                    agent_heading,
-                    agent_valid,
-                    agent_half,
-                    agent_radius,
-                    hl,
-                    hw,
-                    p,
-                )
+                    rw, tb, last, x, y, h, v, kappa, p[P_MAX_ACCEL], elig,
+                    agent_xy, agent_heading, agent_valid, agent_half, agent_radius, hl, hw, p,
+                )  # fmt: skip
                 evade = first1 == NO_HIT or agent1 == agent0
         # ---- red light ahead on the route
         red = math.inf

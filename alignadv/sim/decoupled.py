@@ -17,8 +17,9 @@ not `present`, the episode flags or the sums, the rollout splits in two phases p
 
 The final state equals `core.rollout`'s field for field (tested on the rule expert, the search
 expert's plans and random policies); a row that ends inside a chunk costs the rest of that chunk's
-phase 1, and rows done before a chunk are left out of its phase 2. With the compiled expert this is what makes solvability verdicts cheap: phase 1 has
-a handful of array calls per step, phase 2 a few dozen per chunk instead of per step.
+phase 1, and rows done before a chunk are left out of its phase 2. With the compiled expert this is
+what makes solvability verdicts cheap: phase 1 has a handful of array calls per step, phase 2 a few
+dozen per chunk instead of per step.
 """
 
 from __future__ import annotations

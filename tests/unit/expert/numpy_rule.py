@@ -7,13 +7,12 @@ tests compare the compiled kernel against it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import NDArray
 
 from alignadv.expert.config import ExpertConfig
 from alignadv.expert.context import ExpertContext, route_points
+from alignadv.expert.rule import _Memory
 from alignadv.scenario.types import AgentType, wrap_angle
 from alignadv.sim.batch import ScenarioBatch, agents_at
 from alignadv.sim.config import SimConfig
@@ -43,17 +42,6 @@ def turn_ahead(route_xy: NDArray[np.float32], cos_limit: float) -> NDArray[np.bo
     d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-6)
     dots = np.sum(d[:, 1:] * d[:, :-1], axis=-1)
     return np.any(dots < cos_limit, axis=1)
-
-
-@dataclass
-class _Memory:
-    """PID memory per environment: speed-error integral (m), heading-error integral (rad·s), last α (rad),
-    and whether the ego committed to stop at a red light on the last step (no dilemma-zone re-check then)."""
-
-    speed_int: NDArray[np.float32]
-    heading_int: NDArray[np.float32]
-    last_alpha: NDArray[np.float32]
-    stopping: NDArray[np.bool_]
 
 
 class RuleExpert:
