@@ -55,6 +55,11 @@ def _one_scenario(scenarios: list, repeats: int) -> dict[str, Any]:
     t_default = time.perf_counter()
     evaluate([s], [cands], ensemble=False)
     default_s = time.perf_counter() - t_default
+    ens_times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ens = evaluate([s], [cands])
+        ens_times.append(time.perf_counter() - t0)
     stepwise = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -71,7 +76,9 @@ def _one_scenario(scenarios: list, repeats: int) -> dict[str, Any]:
         "steps_per_candidate": steps // K,
         "verdicts_80_steps_ms": round(best * 1e3, 1),
         "verdicts_80_steps_ms_median": round(float(np.median(times)) * 1e3, 1),
-        "evaluate_default_ms": round(default_s * 1e3, 1),
+        "evaluate_rule_ms": round(default_s * 1e3, 1),
+        "evaluate_ensemble_ms": round(min(ens_times) * 1e3, 1),
+        "ensemble_search_pairs": int(ens.search_ran.sum()) if ens.search_ran is not None else 0,
         "stepwise_core_rollout_ms": round(min(stepwise) * 1e3, 1),
         "decoupled_over_stepwise_speedup": round(min(stepwise) / best, 2),
         "target_ms": 50,
