@@ -39,36 +39,38 @@ from alignadv.sim.core import reset, rollout
 K = 32
 
 
+def _capped_rollout(s: Any, cands: list, sim: SimConfig, stepwise: bool) -> Any:
+    """Batch build + context + 80-step rule-expert rollout of K candidates: ego-first (decoupled), or
+    ego and world stepped together (`core.rollout`, the peer)."""
+    batch = candidate_batch([s], [cands])
+    ctx = ExpertContext.build(batch, [s], ExpertConfig(), np.zeros(K, np.intp))
+    if not stepwise:
+        return run_rule_expert(batch, ctx, sim_config=sim, max_steps=80)
+    expert = RuleExpert(batch, ctx, sim_config=sim)
+    return rollout(batch, expert, sim, state=reset(batch, sim), max_steps=80)[0]
+
+
+def _timed(fn: Any, repeats: int) -> tuple[list[float], Any]:
+    """(seconds of each of `repeats` calls of fn(), the last result)."""
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return times, out
+
+
 def _one_scenario(scenarios: list, repeats: int) -> dict[str, Any]:
     """K candidates × 80 steps of the first scenario with an adversary candidate: full verdict time."""
     s = next(x for x in scenarios if perturbed_candidates(x, 1)[0] is not None)
     cands = perturbed_candidates(s, K)
-    sim = replace(SimConfig(), success_done=False)  # every episode runs its full 80 steps
-    times, steps = [], 0
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        batch = candidate_batch([s], [cands])
-        ctx = ExpertContext.build(batch, [s], ExpertConfig(), np.zeros(K, np.intp))
-        final = run_rule_expert(batch, ctx, sim_config=replace(sim, truncate_at_log_end=True), max_steps=80)
-        times.append(time.perf_counter() - t0)
-        steps = int(final.steps.sum())
-    t_default = time.perf_counter()
-    evaluate([s], [cands], ensemble=False)
-    default_s = time.perf_counter() - t_default
-    ens_times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        ens = evaluate([s], [cands])
-        ens_times.append(time.perf_counter() - t0)
-    stepwise = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        batch = candidate_batch([s], [cands])
-        ctx = ExpertContext.build(batch, [s], ExpertConfig(), np.zeros(K, np.intp))
-        capped = replace(sim, truncate_at_log_end=True)
-        expert = RuleExpert(batch, ctx, sim_config=capped)
-        rollout(batch, expert, capped, state=reset(batch, capped), max_steps=80)
-        stepwise.append(time.perf_counter() - t0)
+    # every episode runs its full 80 steps
+    sim = replace(SimConfig(), success_done=False, truncate_at_log_end=True)
+    times, final = _timed(lambda: _capped_rollout(s, cands, sim, stepwise=False), repeats)
+    steps = int(final.steps.sum())
+    default_s = _timed(lambda: evaluate([s], [cands], ensemble=False), 1)[0][0]
+    ens_times, ens = _timed(lambda: evaluate([s], [cands]), repeats)
+    stepwise = _timed(lambda: _capped_rollout(s, cands, sim, stepwise=True), repeats)[0]
     best = min(times)
     return {
         "scenario": s.id,

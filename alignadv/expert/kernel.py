@@ -20,6 +20,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from alignadv.sim.kernels import segment_at
+
 # indices into the float parameter vector (`pack_params`)
 (
     P_DT,
@@ -127,17 +129,7 @@ def _wrap(a: float) -> float:
 @njit(cache=True)
 def _route_point(rw, s, seg_start, seg_dir, seg_cum, seg_heading, count, flat_end, nseg, span):
     """(x, y, heading) on the reference line of route row `rw` at arclength s (context.route_points)."""
-    key = rw * span + s
-    lo, hi = rw * nseg, rw * nseg + nseg
-    while lo < hi:  # searchsorted(side="right") within the row
-        mid = (lo + hi) // 2
-        if flat_end[mid] <= key:
-            lo = mid + 1
-        else:
-            hi = mid
-    idx = lo - rw * nseg
-    top = max(count[rw] - 2, 0)
-    idx = min(max(idx, 0), top)
+    idx = segment_at(flat_end, count, rw, nseg, span, s)
     along = np.float32(s) - seg_cum[rw, idx]
     return (
         seg_start[rw, idx, 0] + along * seg_dir[rw, idx, 0],

@@ -106,7 +106,7 @@ class RuleExpert:
         (kernel.decide_parallel if parallel else kernel.decide)(
             c(state.row), c(state.t), c(state.steps), c(state.ego_xy), c(state.heading), c(state.speed),
             c(state.steering), c(state.route_long), c(state.eligible),
-            *s[:8], *s[8:14], *s[14:],
+            *s,
             m.speed_int, m.heading_int, m.last_alpha, m.stopping,
             self._params, action, self.last_target, self.last_mode,
         )  # fmt: skip

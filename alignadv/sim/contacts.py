@@ -71,6 +71,14 @@ class Ego:
     speed: NDArray[np.float32]
 
 
+def in_spawn_box(dx: NDArray, dy: NDArray, cos: NDArray, sin: NDArray, config: SimConfig) -> NDArray[np.bool_]:
+    """An agent centre at (dx, dy) m from the ego (heading cos / sin, broadcasting) lies inside
+    ±spawn_forward × ±spawn_side of the ego frame, where MetaDrive does not spawn a log vehicle."""
+    fwd = dx * cos + dy * sin
+    side = dy * cos - dx * sin
+    return (np.abs(fwd) < config.spawn_forward) & (np.abs(side) < config.spawn_side)
+
+
 def presence(
     frame: AgentFrame,
     present: NDArray[np.bool_],
@@ -93,10 +101,7 @@ def presence(
     if not len(idx):
         return shown
     b = idx // new.shape[1]
-    pdx, pdy = np.take(dx, idx), np.take(dy, idx)
-    fwd = pdx * ego.cs[b, 0] + pdy * ego.cs[b, 1]
-    side = pdy * ego.cs[b, 0] - pdx * ego.cs[b, 1]
-    blocked = (np.abs(fwd) < config.spawn_forward) & (np.abs(side) < config.spawn_side)
+    blocked = in_spawn_box(np.take(dx, idx), np.take(dy, idx), ego.cs[b, 0], ego.cs[b, 1], config)
     out = shown.copy()
     out.reshape(-1)[idx[blocked]] = False
     return out

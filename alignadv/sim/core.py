@@ -56,9 +56,8 @@ def reset(
     loc = localize(batch.route, xy, row_idx)
     eligible = eligible_agents(batch, row_idx, config)
     frame = agents_at(batch, row_idx, t0)
-    dx, dy = frame.x - xy[:, None, 0], frame.y - xy[:, None, 1]
     ego = Ego(xy, cs, ego_half_extent(batch, row_idx, config), speed)
-    present = presence(frame, np.zeros_like(eligible), eligible, ego, config, dx, dy, dx * dx + dy * dy)
+    present = presence(frame, np.zeros_like(eligible), eligible, ego, config, *offsets(frame, xy))
     trace = None
     if record_trace:
         trace = np.full((b, batch.agent_valid.shape[1], 3), np.nan, dtype=F32)

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from alignadv.sim.batch import AgentFrame, ScenarioBatch, agents_at
 from alignadv.sim.config import SimConfig
-from alignadv.sim.contacts import VEHICLE, Ego
+from alignadv.sim.contacts import VEHICLE, Ego, in_spawn_box
 from alignadv.sim.core import Policy, _Outcome, moved_ego, offsets, outcome, reset
 from alignadv.sim.dynamics import apply_action
 from alignadv.sim.route import Localization, localize
@@ -174,13 +174,10 @@ def _presence(
     if not config.filter_overlapping_car:
         return np.asarray(shown & alive)
     dx, dy, d2 = d
-    fwd = dx * ego.cs[:, None, 0] + dy * ego.cs[:, None, 1]
-    side = dy * ego.cs[:, None, 0] - dx * ego.cs[:, None, 1]
     blocked = (
         (d2 < config.spawn_forward**2 + config.spawn_side**2)
         & (frame.type == VEHICLE)
-        & (np.abs(fwd) < config.spawn_forward)
-        & (np.abs(side) < config.spawn_side)
+        & in_spawn_box(dx, dy, ego.cs[:, None, 0], ego.cs[:, None, 1], config)
     )
     b = len(state.row)
     out = np.empty_like(shown)

@@ -14,6 +14,21 @@ from numba import njit
 
 
 @njit(cache=True)
+def segment_at(flat_end, count, r, nseg, span, s):
+    """Index of the first segment of route row r whose end arclength exceeds s (searchsorted side="right"
+    within the row), clipped to the last real segment: `route.heading_at` / `context.route_points`."""
+    key = r * span + s
+    lo, hi = r * nseg, r * nseg + nseg
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if flat_end[mid] <= key:
+            lo = mid + 1
+        else:
+            hi = mid
+    return min(lo - r * nseg, max(count[r] - 2, 0))
+
+
+@njit(cache=True)
 def localize_rows(
     rows, xy, seg_start, seg_dir, seg_len, seg_cum, seg_mask, seg_heading, count, length, flat_end, span, guard,
     out_long, out_lat, out_heading, out_rc_raw, out_rc,
@@ -45,13 +60,4 @@ def localize_rows(
         out_long[b], out_lat[b], out_rc_raw[b] = long, -left, rc_raw
         out_rc[b] = min(max(rc_raw, zero), one)
         # heading_theta_at(long): the first segment whose end arclength exceeds long (searchsorted right)
-        key = r * span + np.float64(long)
-        lo, hi = r * nseg, r * nseg + nseg
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if flat_end[mid] <= key:
-                lo = mid + 1
-            else:
-                hi = mid
-        idx = min(lo - r * nseg, max(count[r] - 2, 0))
-        out_heading[b] = seg_heading[r, idx]
+        out_heading[b] = seg_heading[r, segment_at(flat_end, count, r, nseg, span, np.float64(long))]
