@@ -16,5 +16,5 @@ repos:
         name: protobuf code up to date
         entry: .venv/bin/python -m pytest -q tests/unit/wire/test_proto_drift.py
         language: system
-        files: ^(proto/|alignadv/wire/)
+        files: ^(proto/|alignadv/pb/)
         pass_filenames: false

@@ -38,8 +38,8 @@ format: $(STAMP)  ## apply ruff's fixes and formatting
 	$(VENV)/bin/ruff check --fix .
 	$(VENV)/bin/ruff format .
 
-proto: $(STAMP)  ## regenerate alignadv/wire/alignadv_pb2.py from proto/alignadv.proto
-	$(PY) -m alignadv.wire.generate
+proto: $(STAMP)  ## regenerate alignadv/pb/alignadv_pb2.py from proto/alignadv.proto
+	$(PY) -m alignadv.pb.generate
 
 bench: $(STAMP)  ## benchmarks; JSON results under benchmarks/results/
 	$(PY) -m benchmarks.run

@@ -6,7 +6,7 @@ noise, reversing cars and overlapping pedestrian groups). The checks, over conse
 (t, t+1) of one agent unless stated otherwise:
 
 * overlap: two valid agent boxes (all types but OTHER, i.e. static cones/barriers) intersect in one
-  frame (oriented-box SAT, `alignadv.sim.geometry`), counted per (frame, pair);
+  frame (oriented-box SAT, `alignadv.geometry`), counted per (frame, pair);
 * acceleration: d|v|/dt outside [ACCEL_MIN, ACCEL_MAX] for vehicles and cyclists;
 * yaw rate: |d heading/dt| above min(YAW_RATE_MAX, KAPPA_MAX * v + YAW_RATE_TOL) for vehicles moving
   at >= YAW_MIN_SPEED (a car cannot turn tighter than ~4 m radius: yaw rate = kappa v);
@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from alignadv.scenario.types import AgentType, Scenario, wrap_angle
-from alignadv.sim.geometry import boxes_overlap
+from alignadv.geometry import boxes_overlap, wrap_angle
+from alignadv.scenario.types import AgentType, Scenario
 
 ACCEL_MIN: float = -8.0
 """m/s^2: hardest plausible braking (ABS emergency stop on dry asphalt ~ -8 to -9 m/s^2)."""

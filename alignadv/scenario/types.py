@@ -14,6 +14,7 @@ from +x, wrapped to [-pi, pi). This module must never do I/O.
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -24,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from alignadv.errors import ScenarioValidationError
+from alignadv.geometry import wrap_angle as wrap_angle  # defined in the leaf; re-exported for the vocabulary
 
 DT: float = 0.1
 """Simulation and log time step in seconds (10 Hz), the paper's and MetaDrive's control step."""
@@ -96,6 +98,24 @@ class LightState(IntEnum):
     FLASHING_CAUTION = 8
 
 
+SCENARIO_ID_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,199}")
+"""Scenario and variant ids: 1-200 characters of [A-Za-z0-9._-], starting with a letter or digit.
+
+An id names files (`scenarios/<id>.pb`, `<id>.png`, `sd_<id>.pkl`), so it can never hold a path
+separator, start with a dot or be empty; every constructor checks it, so every entry point (decode,
+import, synthesis, upload) refuses an unsafe id before anything is written."""
+
+
+def check_scenario_id(value: object, field: str = "id") -> str:
+    """`value` if it is a safe id (`SCENARIO_ID_PATTERN`), else ScenarioValidationError naming `field`."""
+    if not isinstance(value, str) or SCENARIO_ID_PATTERN.fullmatch(value) is None:
+        shown = repr(value) if not isinstance(value, str) or len(value) <= 80 else repr(value[:80] + "…")
+        raise ScenarioValidationError(
+            field, f"{shown} is not a safe id (1-200 characters of [A-Za-z0-9._-], not starting with '.', '_' or '-')"
+        )
+    return value
+
+
 RED_STATES = frozenset({LightState.ARROW_STOP, LightState.STOP, LightState.FLASHING_STOP})
 """States a driver must treat as red (stop before the stop point)."""
 
@@ -129,11 +149,6 @@ def _expect_shape(arr: NDArray[Any], name: str, shape: tuple[int | None, ...]) -
 
 def _set(obj: Any, name: str, value: Any) -> None:
     object.__setattr__(obj, name, value)
-
-
-def wrap_angle(angle: NDArray[Any] | float) -> Any:
-    """Wrap radians to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 class _Value:
@@ -427,8 +442,7 @@ class Scenario(_Value):
     metadata: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.id, str) or not self.id:
-            raise ScenarioValidationError("id", "must be a non-empty string")
+        check_scenario_id(self.id)
         if abs(float(self.dt) - DT) > 1e-9:
             raise ScenarioValidationError("dt", f"must be {DT} s (10 Hz), got {self.dt}")
         _set(self, "dt", DT)
@@ -540,9 +554,10 @@ class AdversarialVariant(_Value):
     sequence: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("id", "base_id", "adversary_id"):
-            if not isinstance(getattr(self, name), str) or not getattr(self, name):
-                raise ScenarioValidationError(f"variant.{name}", "must be a non-empty string")
+        check_scenario_id(self.id, "variant.id")
+        check_scenario_id(self.base_id, "variant.base_id")
+        if not isinstance(self.adversary_id, str) or not self.adversary_id:
+            raise ScenarioValidationError("variant.adversary_id", "must be a non-empty string")
         _set(self, "position", _coerce(self.position, "variant.position", np.float32, 2))
         frames = self.position.shape[0]
         _set(self, "heading", _coerce(self.heading, "variant.heading", np.float32, 1))

@@ -1,10 +1,13 @@
-"""Planar geometry for the simulator: oriented boxes, separating-axis tests, polylines, TTC.
+"""The simulator's batched geometry queries: ego-vs-agent overlap and TTC, segments, polylines.
 
-Everything is vectorised NumPy over leading batch dimensions ([B], [B, N], [N, N]); no Python loop
-runs over boxes or segments. Boxes are (centre xy, heading, length, width) in metres/radians, the
-same convention as `Agents` (centre of the box, heading along the length). Overlap is strict:
-touching boxes (a separation of exactly 0) do not overlap. Pair tests first discard pairs whose
-bounding circles (radius = half diagonal) are apart, then run the exact test on the rest only.
+The box maths itself (corners, the separating-axis test, all-pairs overlap) is the leaf
+`alignadv.geometry`, shared with the data checks, synthesis and the experts; it is re-exported
+here for existing callers.
+
+Everything is vectorised NumPy over leading batch dimensions ([B], [B, N]); no Python loop runs
+over boxes or segments. Boxes follow `alignadv.geometry` (centre xy, heading, length, width; strict
+overlap). Pair tests first discard pairs whose bounding circles (radius = half diagonal) are apart,
+then run the exact test on the rest only.
 
 Time to collision (TTC), the definition used everywhere in the project: both boxes keep their
 current velocity vector and heading (pure translation); TTC is the first time t ≥ 0 at which they
@@ -18,84 +21,39 @@ objects or loop over agents.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import NDArray
 
-F32 = np.float32
+from alignadv.geometry import (
+    F32,
+    box_corners,
+    boxes_overlap,
+    half_diagonal,
+    pairwise_overlaps,
+    sat_overlap,
+)
+
+__all__ = [  # the box maths is defined once in alignadv.geometry and re-exported for existing callers
+    "F32",
+    "box_corners",
+    "box_segment_distance",
+    "boxes_overlap",
+    "circle_may_collide",
+    "distance_to_segments",
+    "ego_overlaps",
+    "ego_ttc",
+    "half_diagonal",
+    "pairwise_overlaps",
+    "point_segment_distance",
+    "polyline_segments",
+    "project_on_polyline",
+    "project_on_segments",
+    "sat_overlap",
+    "segments_as_boxes",
+    "swept_sat_ttc",
+]
+
 Array = NDArray[np.float32]
-
-
-def box_corners(center: Array, heading: Array, length: Array, width: Array) -> Array:
-    """Corners of oriented boxes, float32[..., 4, 2], metres, counter-clockwise.
-
-    center: float32[..., 2]; heading: float32[...] rad; length, width: float32[...] metres.
-    Order: front-left, rear-left, rear-right, front-right.
-    """
-    c, s = np.cos(heading), np.sin(heading)
-    hl, hw = np.asarray(length) * 0.5, np.asarray(width) * 0.5
-    fx, fy = c * hl, s * hl  # half-length along heading
-    lx, ly = -s * hw, c * hw  # half-width to the left
-    signs = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=F32)
-    dx = signs[:, 0] * fx[..., None] + signs[:, 1] * lx[..., None]
-    dy = signs[:, 0] * fy[..., None] + signs[:, 1] * ly[..., None]
-    return (np.asarray(center)[..., None, :] + np.stack([dx, dy], axis=-1)).astype(F32)
-
-
-def half_diagonal(length: Array, width: Array) -> Array:
-    """Bounding-circle radius of a box, metres."""
-    return (0.5 * np.hypot(length, width)).astype(F32)
-
-
-def sat_overlap(
-    dx: NDArray[Any],
-    dy: NDArray[Any],
-    c1: NDArray[Any],
-    s1: NDArray[Any],
-    hl1: NDArray[Any],
-    hw1: NDArray[Any],
-    c2: NDArray[Any],
-    s2: NDArray[Any],
-    hl2: NDArray[Any],
-    hw2: NDArray[Any],
-) -> NDArray[np.bool_]:
-    """Separating-axis overlap of box 1 and box 2 (broadcasting arrays).
-
-    (dx, dy) = centre2 − centre1, metres; (c, s) = cos/sin of each heading; hl/hw half length/width.
-    """
-    ac = np.abs(c1 * c2 + s1 * s2)  # |cos(θ2 − θ1)|
-    as_ = np.abs(c1 * s2 - s1 * c2)  # |sin(θ2 − θ1)|
-    sep = np.abs(dx * c1 + dy * s1) >= hl1 + hl2 * ac + hw2 * as_
-    sep |= np.abs(dy * c1 - dx * s1) >= hw1 + hl2 * as_ + hw2 * ac
-    sep |= np.abs(dx * c2 + dy * s2) >= hl2 + hl1 * ac + hw1 * as_
-    sep |= np.abs(dy * c2 - dx * s2) >= hw2 + hl1 * as_ + hw1 * ac
-    return ~sep
-
-
-def boxes_overlap(
-    center1: NDArray[Any],
-    heading1: NDArray[Any],
-    size1: NDArray[Any],
-    center2: NDArray[Any],
-    heading2: NDArray[Any],
-    size2: NDArray[Any],
-) -> NDArray[np.bool_]:
-    """Exact overlap of broadcast box pairs (any float dtype); size = (length, width) [..., 2]. No prefilter."""
-    d = np.asarray(center2) - np.asarray(center1)
-    size1, size2 = np.asarray(size1), np.asarray(size2)
-    return sat_overlap(
-        d[..., 0],
-        d[..., 1],
-        np.cos(heading1),
-        np.sin(heading1),
-        size1[..., 0] * 0.5,
-        size1[..., 1] * 0.5,
-        np.cos(heading2),
-        np.sin(heading2),
-        size2[..., 0] * 0.5,
-        size2[..., 1] * 0.5,
-    )
 
 
 def _candidate_cs(
@@ -146,31 +104,6 @@ def ego_overlaps(
             s2,
             half[b, m, 0],
             half[b, m, 1],
-        )
-    return out
-
-
-def pairwise_overlaps(
-    xy: Array, heading: Array, size: Array, valid: NDArray[np.bool_] | None = None
-) -> NDArray[np.bool_]:
-    """All pairs of N boxes (data checks): bool[..., N, N], symmetric, False on the diagonal.
-
-    xy float32[..., N, 2]; heading [..., N]; size (length, width) [..., N, 2]; valid bool[..., N].
-    """
-    xy, heading, size = np.asarray(xy, F32), np.asarray(heading, F32), np.asarray(size, F32)
-    n = xy.shape[-2]
-    valid = np.ones(xy.shape[:-1], dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
-    d = xy[..., None, :, :] - xy[..., :, None, :]
-    r = half_diagonal(size[..., 0], size[..., 1])
-    reach = r[..., :, None] + r[..., None, :]
-    cand = valid[..., :, None] & valid[..., None, :] & ~np.eye(n, dtype=bool)
-    cand &= (d[..., 0] ** 2 + d[..., 1] ** 2) < reach * reach
-    out = np.zeros(cand.shape, dtype=bool)
-    idx = np.nonzero(cand)
-    if len(idx[0]):
-        lead, i, j = idx[:-2], idx[-2], idx[-1]
-        out[idx] = boxes_overlap(
-            xy[(*lead, i)], heading[(*lead, i)], size[(*lead, i)], xy[(*lead, j)], heading[(*lead, j)], size[(*lead, j)]
         )
     return out
 

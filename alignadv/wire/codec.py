@@ -1,218 +1,30 @@
-"""Conversion between core types (alignadv.scenario.types) and protobuf messages.
+"""The Scenario / AdversarialVariant codec under its process-boundary name (`alignadv.scenario.codec`).
 
-The single place where wire messages become core objects (DESIGN: one contract per boundary).
-Arrays are carried as raw little-endian bytes with dtype and shape, so `decode(encode(x))`
-reproduces every array bit for bit. Decoding validates through the core types' constructors, so a
-well-formed message with bad content raises `ScenarioValidationError`; undecodable bytes raise
-`CodecError`.
+The implementation lives in the scenario layer (dataset folders need it without importing the wire
+layer); this module re-exports it so that service-side code and older callers can import the codec
+from `alignadv.wire`. It must never hold a second implementation.
 """
 
-from __future__ import annotations
-
-from typing import Any
-
-import numpy as np
-from google.protobuf.message import DecodeError
-from numpy.typing import NDArray
-
-from alignadv.errors import CodecError
-from alignadv.scenario.types import (
-    AdversarialVariant,
-    Agents,
-    Polylines,
-    RoadMap,
-    Scenario,
-    TrafficLights,
-    Verdict,
+from alignadv.scenario.codec import (
+    SCHEMA_VERSION,
+    decode_scenario,
+    decode_variant,
+    encode_scenario,
+    encode_variant,
+    scenario_from_pb,
+    scenario_to_pb,
+    variant_from_pb,
+    variant_to_pb,
 )
-from alignadv.wire import alignadv_pb2 as pb
 
-SCHEMA_VERSION = 1
-"""Bumped when a message changes incompatibly; decoders refuse newer versions."""
-
-_ALLOWED_DTYPES = frozenset({"<f4", "<f8", "<i1", "<i2", "<i4", "<i8", "|b1", "|i1"})
-
-
-# arrays --------------------------------------------------------------------------------------
-def _array_to_pb(arr: NDArray[Any], out: pb.NDArray) -> None:
-    a = np.ascontiguousarray(arr)
-    if a.dtype.byteorder == ">":
-        a = a.astype(a.dtype.newbyteorder("<"))
-    out.dtype = a.dtype.str
-    out.shape[:] = a.shape
-    out.data = a.tobytes()
-
-
-def _array_from_pb(msg: pb.NDArray, name: str) -> NDArray[Any]:
-    if msg.dtype not in _ALLOWED_DTYPES:
-        raise CodecError(f"{name}: unsupported dtype '{msg.dtype}'")
-    dtype = np.dtype(msg.dtype)
-    shape = tuple(int(s) for s in msg.shape)
-    expected = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
-    if len(msg.data) != expected or any(s < 0 for s in shape):
-        raise CodecError(f"{name}: {len(msg.data)} bytes do not fit shape {shape} of {msg.dtype}")
-    return np.frombuffer(msg.data, dtype=dtype).reshape(shape)
-
-
-def _polylines_to_pb(p: Polylines, out: pb.Polylines) -> None:
-    _array_to_pb(p.points, out.points)
-    _array_to_pb(p.offsets, out.offsets)
-    out.ids[:] = p.ids
-    _array_to_pb(p.types, out.types)
-
-
-def _polylines_from_pb(msg: pb.Polylines, name: str) -> Polylines:
-    return Polylines(
-        points=_array_from_pb(msg.points, f"{name}.points"),
-        offsets=_array_from_pb(msg.offsets, f"{name}.offsets"),
-        ids=tuple(msg.ids),
-        types=_array_from_pb(msg.types, f"{name}.types"),
-        name=name,
-    )
-
-
-_MAP_POLYLINES = ("lanes", "lane_outlines", "road_lines", "road_edges", "areas")
-_MAP_ARRAYS = ("lane_width", "lane_speed_limit", "lane_successors", "lane_neighbors", "stop_signs")
-_AGENT_ARRAYS = ("type", "position", "heading", "velocity", "size", "valid")
-
-
-# scenario ------------------------------------------------------------------------------------
-def scenario_to_pb(s: Scenario) -> pb.Scenario:
-    msg = pb.Scenario(schema_version=SCHEMA_VERSION, id=s.id, source=s.source, dt=s.dt)
-    msg.current_index = s.current_index
-    msg.sdc_index = s.sdc_index
-    msg.agents.ids[:] = s.agents.ids
-    for name in _AGENT_ARRAYS:
-        _array_to_pb(getattr(s.agents, name), getattr(msg.agents, name))
-    for name in _MAP_POLYLINES:
-        _polylines_to_pb(getattr(s.map, name), getattr(msg.map, name))
-    for name in _MAP_ARRAYS:
-        _array_to_pb(getattr(s.map, name), getattr(msg.map, name))
-    tl = s.traffic_lights
-    msg.traffic_lights.ids[:] = tl.ids
-    for name in ("lane_index", "stop_point", "state"):
-        _array_to_pb(getattr(tl, name), getattr(msg.traffic_lights, name))
-    _array_to_pb(s.route, msg.route)
-    msg.objects_of_interest[:] = s.objects_of_interest
-    msg.origin_x, msg.origin_y = float(s.origin[0]), float(s.origin[1])
-    msg.metadata.update(dict(s.metadata))
-    return msg
-
-
-def scenario_from_pb(msg: pb.Scenario) -> Scenario:
-    if msg.schema_version > SCHEMA_VERSION:
-        raise CodecError(f"scenario schema version {msg.schema_version} is newer than supported {SCHEMA_VERSION}")
-    agents = Agents(
-        ids=tuple(msg.agents.ids),
-        **{name: _array_from_pb(getattr(msg.agents, name), f"agents.{name}") for name in _AGENT_ARRAYS},
-    )
-    fields: dict[str, Any] = {n: _polylines_from_pb(getattr(msg.map, n), f"map.{n}") for n in _MAP_POLYLINES}
-    fields.update({n: _array_from_pb(getattr(msg.map, n), f"map.{n}") for n in _MAP_ARRAYS})
-    road_map = RoadMap(**fields)
-    tl = msg.traffic_lights
-    lights = TrafficLights(
-        ids=tuple(tl.ids),
-        lane_index=_array_from_pb(tl.lane_index, "traffic_lights.lane_index"),
-        stop_point=_array_from_pb(tl.stop_point, "traffic_lights.stop_point"),
-        state=_array_from_pb(tl.state, "traffic_lights.state"),
-    )
-    return Scenario(
-        id=msg.id,
-        source=msg.source,
-        agents=agents,
-        sdc_index=msg.sdc_index,
-        current_index=msg.current_index,
-        map=road_map,
-        traffic_lights=lights,
-        route=_array_from_pb(msg.route, "route"),
-        objects_of_interest=tuple(msg.objects_of_interest),
-        origin=np.array([msg.origin_x, msg.origin_y]),
-        dt=msg.dt,
-        metadata=dict(msg.metadata),
-    )
-
-
-def encode_scenario(s: Scenario) -> bytes:
-    """Serialise a Scenario to protobuf bytes (exact round trip)."""
-    return scenario_to_pb(s).SerializeToString(deterministic=True)
-
-
-def decode_scenario(data: bytes) -> Scenario:
-    """Parse protobuf bytes into a validated Scenario; raises CodecError on undecodable bytes."""
-    msg = pb.Scenario()
-    try:
-        msg.ParseFromString(data)
-    except DecodeError as exc:
-        raise CodecError(f"not a Scenario message: {exc}") from exc
-    if not msg.id:
-        raise CodecError("not a Scenario message: empty id")
-    return scenario_from_pb(msg)
-
-
-# variant -------------------------------------------------------------------------------------
-def variant_to_pb(v: AdversarialVariant) -> pb.AdversarialVariant:
-    msg = pb.AdversarialVariant(
-        schema_version=SCHEMA_VERSION,
-        id=v.id,
-        base_id=v.base_id,
-        adversary_id=v.adversary_id,
-        start_index=v.start_index,
-        score=v.score,
-        generator_version=v.generator_version,
-        sequence=v.sequence,
-    )
-    for name in ("position", "heading", "velocity"):
-        _array_to_pb(getattr(v, name), getattr(msg, name))
-    if v.verdict is not None:
-        msg.verdict.CopyFrom(
-            pb.Verdict(
-                collision=v.verdict.collision,
-                route_completion=v.verdict.route_completion,
-                min_ttc=v.verdict.min_ttc,
-                solvable=v.verdict.solvable,
-            )
-        )
-    return msg
-
-
-def variant_from_pb(msg: pb.AdversarialVariant) -> AdversarialVariant:
-    if msg.schema_version > SCHEMA_VERSION:
-        raise CodecError(f"variant schema version {msg.schema_version} is newer than supported {SCHEMA_VERSION}")
-    verdict = None
-    if msg.HasField("verdict"):
-        verdict = Verdict(
-            collision=msg.verdict.collision,
-            route_completion=msg.verdict.route_completion,
-            min_ttc=msg.verdict.min_ttc,
-            solvable=msg.verdict.solvable,
-        )
-    return AdversarialVariant(
-        id=msg.id,
-        base_id=msg.base_id,
-        adversary_id=msg.adversary_id,
-        start_index=msg.start_index,
-        position=_array_from_pb(msg.position, "variant.position"),
-        heading=_array_from_pb(msg.heading, "variant.heading"),
-        velocity=_array_from_pb(msg.velocity, "variant.velocity"),
-        score=msg.score,
-        verdict=verdict,
-        generator_version=msg.generator_version,
-        sequence=msg.sequence,
-    )
-
-
-def encode_variant(v: AdversarialVariant) -> bytes:
-    """Serialise an AdversarialVariant to protobuf bytes (exact round trip)."""
-    return variant_to_pb(v).SerializeToString(deterministic=True)
-
-
-def decode_variant(data: bytes) -> AdversarialVariant:
-    """Parse protobuf bytes into a validated AdversarialVariant; raises CodecError."""
-    msg = pb.AdversarialVariant()
-    try:
-        msg.ParseFromString(data)
-    except DecodeError as exc:
-        raise CodecError(f"not an AdversarialVariant message: {exc}") from exc
-    if not msg.id:
-        raise CodecError("not an AdversarialVariant message: empty id")
-    return variant_from_pb(msg)
+__all__ = [
+    "SCHEMA_VERSION",
+    "decode_scenario",
+    "decode_variant",
+    "encode_scenario",
+    "encode_variant",
+    "scenario_from_pb",
+    "scenario_to_pb",
+    "variant_from_pb",
+    "variant_to_pb",
+]

@@ -8,10 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from alignadv.errors import CodecError, ScenarioValidationError
-from alignadv.scenario.codec import decode_scenario, decode_variant, encode_scenario, encode_variant
+from alignadv.pb import alignadv_pb2 as pb
+from alignadv.scenario.codec import decode_scenario, decode_variant, encode_scenario, encode_variant, scenario_to_pb
 from alignadv.scenario.types import AdversarialVariant, Scenario, Verdict, scenario_arrays_equal
-from alignadv.wire import alignadv_pb2 as pb
-from alignadv.wire.codec import scenario_to_pb
 
 from .conftest import random_scenario
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from alignadv.geometry import boxes_overlap
 from alignadv.scenario.synth.network import Network
 
 STALL_WIDTH_M: float = 2.6
@@ -45,8 +46,6 @@ def non_overlapping(
 
     centre: float[P, 2] m; heading: float[P] rad; size: float[P, 2] (length, width) m.
     """
-    from alignadv.sim.geometry import boxes_overlap
-
     n = len(centre)
     keep = np.ones(n, dtype=bool)
     if n < 2:
