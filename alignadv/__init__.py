@@ -1,12 +1,9 @@
 """AlignADV: solvable adversarial scenarios and capability-aligned curricula for driving policies.
 
-Importing the package does no I/O and opens no connection. Its one side effect is registering the
-gymnasium environment `AlignADV-Scenario-v0` (string entry points only; nothing is built until
-`gymnasium.make`), as the simulator's contract requires.
+Importing the package is cheap and has no side effects: no I/O, no connection, no registration,
+and no heavy dependency (gymnasium, torch, ray, mlflow) is imported until a module that needs it
+is (tests/unit/test_import_weight.py checks it). The gymnasium environment `AlignADV-Scenario-v0`
+is registered by `import alignadv.envs_registration` (or its `register_envs()`).
 """
 
-from alignadv.envs_registration import register_envs as _register_envs
-
 __version__ = "0.1.0"
-
-_register_envs()
