@@ -29,10 +29,11 @@ test: $(STAMP)  ## the full test suite (unit, integration, e2e)
 test-fast: $(STAMP)  ## unit tests only
 	$(PY) -m pytest -n $(XDIST) -q tests/unit
 
-lint: $(STAMP)  ## ruff (lint + format check) and mypy on the core
+lint: $(STAMP)  ## ruff (lint + format check), mypy on the core, import contracts (lint-imports)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy alignadv
+	$(VENV)/bin/lint-imports
 
 format: $(STAMP)  ## apply ruff's fixes and formatting
 	$(VENV)/bin/ruff check --fix .
