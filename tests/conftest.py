@@ -1,5 +1,10 @@
 """Shared fixtures. Real ScenarioNet files are found through settings (never copied into the repo);
-tests that need them skip, with that reason, when the folder is absent."""
+tests that need them skip, with that reason, when the folder is absent.
+
+Tests never write into the repository: a test that checks a recorded file under results/ compares
+this run with it and fails when they differ; `pytest --record` (an explicit flag) rewrites the
+recorded file instead. `.ci/run` fails when the work tree is not clean after the tests.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +13,21 @@ from pathlib import Path
 import pytest
 
 from alignadv.settings import get_settings
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--record",
+        action="store_true",
+        default=False,
+        help="rewrite the recorded results files (results/...) that tests compare against, instead of comparing",
+    )
+
+
+@pytest.fixture(scope="session")
+def record(request: pytest.FixtureRequest) -> bool:
+    """True under `pytest --record`: tests rewrite their recorded file instead of comparing with it."""
+    return bool(request.config.getoption("--record"))
 
 
 @pytest.fixture(scope="session")

@@ -1,9 +1,9 @@
 """The rule expert on unperturbed synthesised logs (issue 5: collision-free >= 99 %, RC >= 0.85 on >= 98 %),
-its building blocks, and the real-scenario rates (reported, not asserted)."""
+its building blocks, and the real-scenario rates (held equal to results/expert/real_rates.json, which
+changes only through `pytest --record`)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +12,7 @@ import pytest
 from alignadv.expert.evaluate import evaluate
 from alignadv.scenario.scenarionet import read_scenarionet_file
 from alignadv.scenario.synth.generate import synthesize
+from tests.records import check_record
 from tests.unit.expert.numpy_rule import flow_speed, turn_ahead
 
 RESULTS = Path(__file__).resolve().parents[3] / "results" / "expert"
@@ -56,8 +57,11 @@ def test_turn_ahead_dot_products() -> None:
 
 
 @pytest.mark.realdata
-def test_real_scenario_rates(real_files: list[Path]) -> None:
-    """Reported in results/expert/real_rates.json (not asserted: real logs hold conflicts of their own)."""
+def test_real_scenario_rates(real_files: list[Path], record: bool) -> None:
+    """The recorded real-scenario rates (results/expert/real_rates.json) are what the expert gives today.
+
+    Not held to a target (real logs hold conflicts of their own), but the record must match the code.
+    """
     scenarios = [read_scenarionet_file(p) for p in real_files]
     v = evaluate(scenarios, [[None]] * len(scenarios))
     rule = v.by_expert["rule"]
@@ -80,6 +84,6 @@ def test_real_scenario_rates(real_files: list[Path]) -> None:
             for i, s in enumerate(scenarios)
         ],
     }
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "real_rates.json").write_text(json.dumps(doc, indent=2) + "\n")
     assert rule.collision.shape == (len(scenarios), 1)
+    how = "rerun `pytest tests/unit/expert/test_rule.py -k real_scenario_rates --record` to re-record"
+    check_record(doc, RESULTS / "real_rates.json", record=record, how=how)
