@@ -60,7 +60,7 @@ def _variant(
     xy = xy + offset * np.stack([-np.sin(yaw), np.cos(yaw)], axis=1)
     vel = np.gradient(xy, axis=0) / 0.1
     return AdversarialVariant(
-        id=f"{s.id}/cand{j:02d}",
+        id=f"{s.id}.cand{j:02d}",
         base_id=s.id,
         adversary_id=s.agents.ids[idx],
         start_index=start,
