@@ -58,7 +58,8 @@ def _clean(scenario_id: str = "clean") -> Scenario:
 
 def test_the_default_builder_log_has_a_crossing_collision() -> None:
     report = check_scenario(make_scenario())  # its pedestrian crosses the SDC's lane
-    assert report.overlaps > 0 and report.vehicle_overlaps >= 0
+    # the pedestrian walks through both cars (SDC and lead); the two cars never touch each other
+    assert report.overlaps > 0 and report.overlap_pairs == 2 and report.vehicle_overlaps == 0
 
 
 def test_clean_constant_velocity_log_passes() -> None:

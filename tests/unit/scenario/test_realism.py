@@ -48,7 +48,15 @@ def test_identical_sets_are_close_and_the_report_is_written(tmp_path: Path) -> N
     sets = [make_scenario(scenario_id=f"s{i}", sdc_speed=8.0 + i) for i in range(3)]
     report = compare(sets, sets)
     for k, row in report.rows.items():
-        assert row["w1"] in (None, 0.0) and row["grade"] in ("close", "n/a"), k
+        assert row["synthetic"] == row["real"], k
+        assert row["w1"] == (None if row["real"]["n"] == 0 else 0.0), k  # no samples (ttc here): no distance
+        assert row["grade"] == ("n/a" if row["w1_rel"] is None else "close"), k  # n/a: zero spread or no samples
+    assert {k for k, row in report.rows.items() if row["grade"] == "close"} == {
+        "speed",
+        "time_headway",
+        "nn_distance",
+        "sdc_speed",
+    }
     paths = write_report(report, tmp_path / "out", extra={"note": "x"})
     assert {p.name for p in paths.values()} == {"realism.json", "realism.md", "realism_histograms.png"}
     assert all(p.stat().st_size > 0 for p in paths.values())

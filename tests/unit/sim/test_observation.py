@@ -233,6 +233,7 @@ def test_cat_preset_sees_broken_lines(straight: tuple) -> None:
     cat = Observer(observation_preset("cat"), batch, [s])
     obs = cat(batch, core.reset(batch, SimConfig()))[0]
     lane = obs[layout(cat.cfg)["lane_line"]] * 50
-    assert lane[0] == pytest.approx(1.75 - 0.0375, abs=0.05) or lane[0] == pytest.approx(5.2125, abs=0.05)
+    # beam 0 is perpendicular to the road: the nearest line, 1.75 m off the lane centre less its 0.0375 m half width
+    assert lane[0] == pytest.approx(1.75 - 0.0375, abs=0.05)
     assert obs.shape == (112,) and obs.min() >= 0 and obs.max() <= 1
     assert int(RoadLineType.BROKEN_SINGLE_WHITE) in s.map.road_lines.types.tolist()
