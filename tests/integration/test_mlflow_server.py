@@ -18,8 +18,6 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("mlflow")
-
 from alignadv.rl.tracking import Tracker
 
 

@@ -17,9 +17,6 @@ from typing import Any
 
 import pytest
 
-pytest.importorskip("ray")
-pytest.importorskip("mlflow")
-
 CONFIG = """
 td3: {actor_hiddens: [64, 64], critic_hiddens: [64, 64], batch_size: 64, warmup_steps: 500,
       buffer_size: 20000, eval_every_steps: 1000, total_steps: 4000, seed: 1}

@@ -95,7 +95,6 @@ np.savez(sys.argv[3], actions=actions, q1=q1, q2=q2, ray_loaded=np.array(ray_loa
 
 
 def test_bundle_in_a_ray_blocked_process_matches_the_rl_module(tmp_path: Path) -> None:
-    pytest.importorskip("ray")
     from ray.rllib.core.columns import Columns
     from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from alignadv.rl.env_adapter import EnvSpec, configure_env, make_env, synth_split, synth_split_ids
 from alignadv.scenario.synth.splits import split_sizes
@@ -52,7 +51,6 @@ def test_sampler_hook_builds_a_sampler_per_worker() -> None:
 
 
 def test_configure_env_uses_the_vector_entry_point() -> None:
-    pytest.importorskip("ray")
     from alignadv.rl.env_adapter import RLLIB_ENV_ID
     from alignadv.rl.td3 import TD3Config
 

@@ -7,9 +7,6 @@ import copy
 import gymnasium as gym
 import numpy as np
 import pytest
-
-pytest.importorskip("ray")
-
 import torch
 from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.columns import Columns

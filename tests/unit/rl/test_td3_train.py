@@ -9,16 +9,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import ray
+import torch
 
-ray = pytest.importorskip("ray")
-
-import torch  # noqa: E402
-
-from alignadv.rl.bundle import PolicyBundle  # noqa: E402
-from alignadv.rl.config import TD3Hyperparams  # noqa: E402
-from alignadv.rl.td3 import REPLAY_FILE, TD3, TD3Config  # noqa: E402
-from alignadv.rl.td3_learner import TD3TorchLearner  # noqa: E402
-from alignadv.rl.train import build_or_resume, checkpoint_dirs, init_ray, train  # noqa: E402
+from alignadv.rl.bundle import PolicyBundle
+from alignadv.rl.config import TD3Hyperparams
+from alignadv.rl.td3 import REPLAY_FILE, TD3, TD3Config
+from alignadv.rl.td3_learner import TD3TorchLearner
+from alignadv.rl.train import build_or_resume, checkpoint_dirs, init_ray, train
 
 TOTAL, WARMUP = 2_000, 500
 SMALL = TD3Hyperparams(

@@ -4,10 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pytest
-
-pytest.importorskip("mlflow")
-
 from alignadv.rl.tracking import RUN_FILE, Tracker, default_tracking_uri, flatten
 
 

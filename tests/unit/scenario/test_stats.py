@@ -56,7 +56,8 @@ coords = hst.floats(
 def test_point_polyline_distance_matches_shapely(
     line: list[tuple[float, float]], pts: list[tuple[float, float]]
 ) -> None:
-    shapely = pytest.importorskip("shapely")
+    import shapely  # a dev dependency: a missing install fails, never skips
+
     geom = shapely.LineString(line)
     assume(geom.length > 1e-9)  # shapely returns inf for (near-)degenerate lines; covered by the test above
     want = [geom.distance(shapely.Point(p)) for p in pts]
