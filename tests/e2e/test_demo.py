@@ -1,0 +1,74 @@
+"""`make demo` end to end: `python -m alignadv.demo` in a fresh interpreter, its outputs checked.
+
+Run from a temporary working directory with `ALIGNADV_RUNS_DIR` there, so the demo is shown to
+write nothing into the repository. Once on the synthesised fallback (no real data: the demo must say
+so and still finish), once on the real ScenarioNet files where they are present.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from PIL import Image
+
+from alignadv.scenario.dataset import load_dataset, read_manifest
+
+SYNTH_IDS = ["syn-s0-00000-intersection", "syn-s0-00001-t_junction", "syn-s0-00002-straight", "syn-s0-00003-curved"]
+
+
+def _demo(tmp_path: Path, scenarionet_dir: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    env = os.environ | {
+        "ALIGNADV_SCENARIONET_DIR": str(scenarionet_dir),
+        "ALIGNADV_RUNS_DIR": str(tmp_path / "runs"),
+        "CI": "true",
+        "COLUMNS": "400",  # rich wraps its console at the terminal width: keep each message on one line
+    }
+    out = subprocess.run(
+        [sys.executable, "-m", "alignadv.demo", *args],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert out.returncode == 0, f"demo exited {out.returncode}: {out.stderr[-2000:]}"
+    return out
+
+
+def _check_renders(render: Path, ids: list[str], gif_id: str) -> None:
+    assert sorted(p.name for p in render.glob("*.png")) == sorted(f"{i}.png" for i in ids)
+    for i in ids:
+        with Image.open(render / f"{i}.png") as png:
+            assert png.format == "PNG" and min(png.size) >= 400, i
+    assert [p.name for p in render.glob("*.gif")] == [f"{gif_id}.gif"]
+    with Image.open(render / f"{gif_id}.gif") as gif:
+        assert gif.n_frames > 10
+
+
+def test_demo_on_synthesised_scenarios_when_real_data_is_absent(tmp_path: Path) -> None:
+    out = _demo(tmp_path, tmp_path / "no-such-folder", "--synth-n", "4", "--gifs", "1")
+    assert f"Real ScenarioNet data not found at {tmp_path / 'no-such-folder'}" in out.stderr
+    assert "using synthesised scenarios instead" in out.stderr
+    demo = tmp_path / "runs" / "demo"
+    assert f"dataset:        {demo / 'dataset'}" in out.stderr
+    manifest = read_manifest(demo / "dataset")
+    assert manifest.name == "demo" and manifest.ids == SYNTH_IDS
+    assert [s.id for s in load_dataset(demo / "dataset")] == SYNTH_IDS  # hashes verified on read
+    assert all(i in out.stdout for i in SYNTH_IDS), "the summary table lists every scenario"
+    _check_renders(demo / "render", SYNTH_IDS, gif_id=SYNTH_IDS[0])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"], "the demo wrote outside its runs dir"
+
+
+@pytest.mark.realdata
+def test_demo_on_the_real_scenarios(tmp_path: Path, real_data_dir: Path, real_files: list[Path]) -> None:
+    out = _demo(tmp_path, real_data_dir, "--gifs", "1")
+    assert f"data used:      real ScenarioNet scenarios from {real_data_dir}" in out.stderr
+    demo = tmp_path / "runs" / "demo"
+    ids = read_manifest(demo / "dataset").ids
+    assert len(ids) == len(real_files) and len(set(ids)) == len(ids)
+    _check_renders(demo / "render", ids, gif_id=ids[0])
