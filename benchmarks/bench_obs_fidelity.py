@@ -83,6 +83,11 @@ def our_observations(s: Scenario, dump: dict[str, np.ndarray], cfg: ObservationC
         xy=xy,
         heading=heading,
         speed=dump["ego_speed"].astype(np.float32),
+        velocity=(
+            dump["ego_velocity"].astype(np.float32)
+            if "ego_velocity" in dump
+            else dump["ego_speed"].astype(np.float32)[:, None] * np.stack([np.cos(heading), np.sin(heading)], -1)
+        ),
         last_action=np.zeros((steps, 2), np.float32),
         prev_heading=heading,
         long=loc.long,

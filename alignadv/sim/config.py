@@ -74,6 +74,77 @@ class VehicleLimits:
 
 
 @dataclass(frozen=True)
+class RaycastVehicle:
+    """MetaDrive 0.4.3's DefaultVehicle as the Bullet raycast vehicle it is (`sim/vehicle.py`).
+
+    Every value is read from MetaDrive's source (`component/vehicle/base_vehicle.py`, `vehicle_type.py`,
+    `component/pg_space.py`, `engine/core/physics_world.py`, `envs/base_env.py`) or Bullet's
+    (`btRaycastVehicle.cpp`, `btVehicleRaycaster`; panda3d's `BulletVehicle` defaults), and was checked
+    against the live body in the MetaDrive venv (mass, inertia, wheel hard points, suspension forces,
+    sub-step states: `benchmarks/metadrive/vehicle_probe.py`, 2026-12-16). Engine and brake forces are the
+    means of MetaDrive's per-vehicle draws (BoxSpace(750, 850) N, BoxSpace(80, 180) N·s).
+    """
+
+    mass: float = 1100.0
+    """kg, DefaultVehicle MASS."""
+    length: float = 4.515
+    """m, chassis box (DEFAULT_LENGTH); the inertia is the box's, as Bullet computes it."""
+    width: float = 1.852
+    """m, DEFAULT_WIDTH."""
+    height: float = 1.19
+    """m, DEFAULT_HEIGHT."""
+    front_axle: float = 1.05234
+    """m ahead of the centre of mass, the front wheels' hard points (FRONT_WHEELBASE)."""
+    rear_axle: float = 1.4166
+    """m behind the centre of mass (REAR_WHEELBASE)."""
+    half_track: float = 0.815
+    """m, lateral offset of each wheel (LATERAL_TIRE_TO_CENTER)."""
+    hardpoint_height: float = 0.313 - 0.2
+    """m above the centre of mass: TIRE_RADIUS − CHASSIS_TO_WHEEL_AXIS."""
+    wheel_radius: float = 0.313
+    """m, TIRE_RADIUS."""
+    suspension_rest: float = 0.4
+    """m, suspension rest length (panda3d BulletVehicle's default; MetaDrive does not set it)."""
+    suspension_travel: float = 0.15
+    """m, ± travel around the rest length (SUSPENSION_LENGTH 15 cm)."""
+    suspension_stiffness: float = 40.0
+    """1/s², per unit chassis mass (SUSPENSION_STIFFNESS)."""
+    damping_compression: float = 1.2
+    """1/s, per unit chassis mass (setWheelsDampingCompression)."""
+    damping_relaxation: float = 4.8
+    """1/s, per unit chassis mass (setWheelsDampingRelaxation)."""
+    max_suspension_force: float = 6000.0
+    """N, Bullet's default cap on one wheel's applied suspension force."""
+    wheel_friction: float = 0.9
+    """Friction-circle radius per unit suspension force (wheel_friction → setFrictionSlip)."""
+    roll_influence: float = 0.5
+    """Fraction of the side impulse's lever arm along the chassis up axis that is kept (setRollInfluence)."""
+    side_damping: float = 0.2
+    """Share of the axle-direction contact velocity a side impulse cancels per sub-step (Bullet's contactDamping)."""
+    forward_friction_factor: float = 0.5
+    """Weight of the forward impulse in the friction circle (Bullet's fwdFactor)."""
+    gravity: float = 9.81
+    """m/s² (physics_world.py)."""
+    substep: float = 0.02
+    """s, physics_world_step_size."""
+    substeps: float = 5.0
+    """Physics steps per action (decision_repeat); substep × substeps = dt."""
+    engine_force: float = 800.0
+    """N per wheel at throttle 1 (max_engine_force, mean of BoxSpace(750, 850)); all four wheels drive."""
+    brake_force: float = 130.0
+    """N·s per wheel per sub-step at brake 1 (max_brake_force, mean of BoxSpace(80, 180))."""
+    rolling_brake: float = 2.0
+    """N·s per wheel per sub-step when throttle_brake >= 0 (setBrake(2.0))."""
+    max_speed_kmh: float = 80.0
+    """km/h; above it the engine force is 0 (checked once per action, max_speed_km_h)."""
+    max_steering_deg: float = 40.0
+    """Front-wheel angle at |steering| = 1, degrees (max_steering)."""
+    spawn_height: float = 0.0
+    """m, height of the centre of mass at reset: ScenarioMapManager sets the spawn z to 0 ("a fake Z axis"),
+    so the ego starts with its wheels in the ground and the suspension lifts it in the first second."""
+
+
+@dataclass(frozen=True)
 class SimConfig:
     """Every simulator constant, ScenarioEnv defaults (METADRIVE_SCENARIOENV.md) unless noted.
 
@@ -169,7 +240,14 @@ class SimConfig:
     ttc_radius: float = 50.0
     """m; only agents whose centre is within this distance of the ego centre are considered (the lidar range)."""
 
+    # ---- ego dynamics
+    dynamics: Literal["raycast", "kinematic"] = "raycast"
+    """"raycast": MetaDrive's Bullet raycast vehicle (`sim/vehicle.py`, fields in `raycast`); "kinematic": the
+    kinematic bicycle of `vehicle` (no sideslip, no load transfer; the model before 2026-12-16)."""
+    raycast: RaycastVehicle = field(default_factory=RaycastVehicle)
     vehicle: VehicleLimits = field(default_factory=VehicleLimits)
+    """Action mapping and the kinematic bicycle; also the expert's self-forecast and the controllers' inverse
+    mapping (`dynamics.throttle_for_acceleration`, `steering_for_curvature`)."""
 
 
 def replay_config(config: SimConfig) -> SimConfig:

@@ -63,12 +63,14 @@ def ego_half_extent(batch: ScenarioBatch, rows: NDArray[np.int32], config: SimCo
 
 @dataclass(frozen=True)
 class Ego:
-    """The moved ego: centre xy [B, 2] m, (cos, sin) [B, 2], half extents [B, 2] m, speed [B] m/s."""
+    """The moved ego: centre xy [B, 2] m, (cos, sin) [B, 2], half extents [B, 2] m, speed [B] m/s and
+    velocity [B, 2] m/s (world frame; with sideslip under the raycast dynamics)."""
 
     xy: NDArray[np.float32]
     cs: NDArray[np.float32]
     half: NDArray[np.float32]
     speed: NDArray[np.float32]
+    velocity: NDArray[np.float32]
 
 
 def in_spawn_box(dx: NDArray, dy: NDArray, cos: NDArray, sin: NDArray, config: SimConfig) -> NDArray[np.bool_]:
@@ -149,9 +151,8 @@ def _min_ttc(frame: AgentFrame, ego: Ego, config: SimConfig, p: _Pairs) -> NDArr
     """Per-environment minimum box TTC over the near pairs, inf where none."""
     ttc = np.full(len(ego.xy), np.inf, dtype=F32)
     vel = np.take(frame.vel.reshape(-1, 2), p.idx, axis=0)
-    speed = ego.speed[p.b]
-    wx = vel[:, 0] - ego.cs[p.b, 0] * speed
-    wy = vel[:, 1] - ego.cs[p.b, 1] * speed
+    wx = vel[:, 0] - ego.velocity[p.b, 0]
+    wy = vel[:, 1] - ego.velocity[p.b, 1]
     k = np.flatnonzero(circle_may_collide(p.dx, p.dy, wx, wy, p.reach, config.ttc_horizon))
     if not len(k):
         return ttc

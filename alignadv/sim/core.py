@@ -26,10 +26,11 @@ from numpy.typing import NDArray
 from alignadv.sim.batch import AgentFrame, ScenarioBatch, agents_at
 from alignadv.sim.config import SimConfig, replay_config
 from alignadv.sim.contacts import Contacts, Ego, contacts, ego_half_extent, eligible_agents, presence
-from alignadv.sim.dynamics import apply_action
+from alignadv.sim.dynamics import EgoMotion, advance, spawn
 from alignadv.sim.reward import step_cost, step_reward
 from alignadv.sim.route import Localization, localize
 from alignadv.sim.state import SimState, StepInfo
+from alignadv.sim.transition import Values, step_state
 
 F32 = np.float32
 Policy = Callable[[SimState], NDArray[np.floating]]
@@ -50,13 +51,12 @@ def reset(
     t0 = batch.start[row_idx]
     xy = batch.ego_position[row_idx, t0]
     heading = batch.ego_heading[row_idx, t0]
-    v = batch.ego_velocity[row_idx, t0]
+    speed, velocity, chassis = spawn(xy, heading, batch.ego_velocity[row_idx, t0], config)
     cs = np.stack([np.cos(heading), np.sin(heading)], axis=-1).astype(F32)
-    speed = np.maximum(np.sum(v * cs, axis=-1), 0.0).astype(F32)  # forward component of the logged velocity
     loc = localize(batch.route, xy, row_idx)
     eligible = eligible_agents(batch, row_idx, config)
     frame = agents_at(batch, row_idx, t0)
-    ego = Ego(xy, cs, ego_half_extent(batch, row_idx, config), speed)
+    ego = Ego(xy, cs, ego_half_extent(batch, row_idx, config), speed, velocity)
     present = presence(frame, np.zeros_like(eligible), eligible, ego, config, *offsets(frame, xy))
     trace = None
     if record_trace:
@@ -69,6 +69,8 @@ def reset(
         ego_xy=xy.astype(F32),
         heading=heading.astype(F32),
         speed=speed,
+        velocity=velocity,
+        chassis=chassis,
         steering=zeros_b,
         throttle=zeros_b,
         prev_heading=heading.astype(F32),
@@ -101,8 +103,7 @@ def step(
 ) -> tuple[SimState, StepInfo]:
     """Advance every environment by one 0.1 s step under `action` float[B, 2] = [steering, throttle_brake]."""
     config = config or SimConfig()
-    xy, heading, speed, act = apply_action(state.ego_xy, state.heading, state.speed, action, config.dt, config.vehicle)
-    return _advance(batch, state, (xy, heading, speed), act, config)
+    return _advance(batch, state, advance(state, action, config), config)
 
 
 def replay_step(batch: ScenarioBatch, state: SimState, config: SimConfig | None = None) -> tuple[SimState, StepInfo]:
@@ -116,8 +117,11 @@ def replay_step(batch: ScenarioBatch, state: SimState, config: SimConfig | None 
     frame = batch.ego_fill[rows, np.minimum(state.t + 1, batch.last_frame[rows])]
     xy = batch.ego_position[rows, frame]
     heading = batch.ego_heading[rows, frame]
-    speed = np.hypot(batch.ego_velocity[rows, frame, 0], batch.ego_velocity[rows, frame, 1]).astype(F32)
-    return _advance(batch, state, (xy, heading, speed), np.zeros((len(rows), 2), F32), config)
+    velocity = batch.ego_velocity[rows, frame]
+    speed = np.hypot(velocity[:, 0], velocity[:, 1]).astype(F32)
+    chassis = spawn(xy, heading, velocity, config)[2]
+    motion = EgoMotion(xy, heading, speed, velocity.astype(F32), chassis, np.zeros((len(rows), 2), F32))
+    return _advance(batch, state, motion, config)
 
 
 def _events(
@@ -146,14 +150,11 @@ def _events(
 
 
 @dataclass(frozen=True)
-class _Outcome:
-    """Everything evaluated at t + 1 for one step (before masking rows that were already done)."""
+class Outcome:
+    """Everything evaluated at t + 1 for one step of B environments (before masking rows already done)."""
 
     t1: NDArray[np.int32]
-    xy: NDArray[np.float32]
-    heading: NDArray[np.float32]
-    speed: NDArray[np.float32]
-    act: NDArray[np.float32]
+    motion: EgoMotion
     present: NDArray[np.bool_]
     contacts: Contacts
     loc: Localization
@@ -162,29 +163,36 @@ class _Outcome:
     terms: dict[str, NDArray[np.float32]]
     cost: NDArray[np.float32]
 
+    def values(self) -> Values:
+        """The step's per-field values for `transition` (reward and cost unmasked)."""
+        m, c, ev, loc = self.motion, self.contacts, self.events, self.loc
+        return {
+            "t": self.t1, "ego_xy": m.xy, "heading": m.heading, "speed": m.speed, "velocity": m.velocity,
+            "chassis": m.chassis, "steering": m.action[:, 0], "throttle": m.action[:, 1],
+            "route_long": loc.long, "route_lat": loc.lat, "rc_raw": loc.rc_raw, "rc": loc.rc, "present": self.present,
+            "terminated": ev["terminated"], "truncated": ev["truncated"], "crash_vehicle": c.crash_vehicle,
+            "crash_human": c.crash_human, "crash_object": c.crash_object, "out_of_road": ev["oor"],
+            "success": ev["success"], "on_line_steps": self.on_line, "reward_sum": self.terms["total"],
+            "cost_sum": self.cost, "min_ttc": c.ttc,
+        }  # fmt: skip
 
-def _evaluate(
-    batch: ScenarioBatch, state: SimState, pose: tuple[NDArray, NDArray, NDArray], act: NDArray, config: SimConfig
-) -> _Outcome:
-    """The world at t + 1 around the moved ego `pose` = (xy, heading, speed): contacts, route, events, reward."""
-    xy = pose[0]
+
+def _evaluate(batch: ScenarioBatch, state: SimState, motion: EgoMotion, config: SimConfig) -> Outcome:
+    """The world at t + 1 around the moved ego: contacts, route, events, reward."""
     rows, last = state.row, batch.last_frame[state.row]
     t1 = np.minimum(state.t + 1, last).astype(np.int32)
-    ego = moved_ego(batch, rows, pose, config)
+    ego = moved_ego(batch, rows, motion, config)
     frame = agents_at(batch, rows, t1, state.identity_rows)
-    dx, dy, d2 = offsets(frame, xy)
+    dx, dy, d2 = offsets(frame, motion.xy)
     present = presence(frame, state.present, state.eligible, ego, config, dx, dy, d2) & (state.t + 1 <= last)[:, None]
-    loc = localize(batch.route, xy, rows)
-    return outcome(batch, rows, t1, pose, act, frame, present, ego, (dx, dy, d2), loc, state.route_long, config)
+    loc = localize(batch.route, motion.xy, rows)
+    return outcome(batch, rows, t1, motion, frame, present, ego, (dx, dy, d2), loc, state.route_long, config)
 
 
-def moved_ego(
-    batch: ScenarioBatch, rows: NDArray[np.int32], pose: tuple[NDArray, NDArray, NDArray], config: SimConfig
-) -> Ego:
-    """The ego box of `pose` = (xy [B, 2], heading [B], speed [B]) on batch rows `rows`."""
-    xy, heading, speed = pose
-    cs = np.stack([np.cos(heading), np.sin(heading)], axis=-1).astype(F32)
-    return Ego(xy, cs, ego_half_extent(batch, rows, config), speed)
+def moved_ego(batch: ScenarioBatch, rows: NDArray[np.int32], motion: EgoMotion, config: SimConfig) -> Ego:
+    """The ego box of `motion` (pose, speed, velocity [B]) on batch rows `rows`."""
+    cs = np.stack([np.cos(motion.heading), np.sin(motion.heading)], axis=-1).astype(F32)
+    return Ego(motion.xy, cs, ego_half_extent(batch, rows, config), motion.speed, motion.velocity)
 
 
 def offsets(frame: AgentFrame, xy: NDArray[np.float32]) -> tuple[NDArray, NDArray, NDArray]:
@@ -197,8 +205,7 @@ def outcome(
     batch: ScenarioBatch,
     rows: NDArray[np.int32],
     t1: NDArray[np.int32],
-    pose: tuple[NDArray, NDArray, NDArray],
-    act: NDArray,
+    motion: EgoMotion,
     frame: AgentFrame,
     present: NDArray[np.bool_],
     ego: Ego,
@@ -206,10 +213,9 @@ def outcome(
     loc: Localization,
     long_prev: NDArray[np.float32],
     config: SimConfig,
-) -> _Outcome:
-    """Contacts, events, reward and cost of the ego `pose` among the `present` agents of `frame` (any rows, any
+) -> Outcome:
+    """Contacts, events, reward and cost of the moved ego among the `present` agents of `frame` (any rows, any
     frames: `sim.decoupled` evaluates many steps of many environments in one call)."""
-    _, heading, speed = pose
     c = contacts(batch, rows, frame, present, ego, config, *d)
     ev = _events(batch, rows, loc, c, t1, config)
     on_line = (c.on_white | c.on_yellow) & config.on_lane_line_check
@@ -217,10 +223,10 @@ def outcome(
         long_now=loc.long,
         long_prev=long_prev,
         lat=loc.lat,
-        heading=heading,
+        heading=motion.heading,
         ref_heading=loc.ref_heading,
-        speed=speed,
-        steering=act[:, 0],
+        speed=motion.speed,
+        steering=motion.action[:, 0],
         crash_vehicle=c.crash_vehicle,
         crash_object=c.crash_object,
         crash_human=c.crash_human,
@@ -230,7 +236,7 @@ def outcome(
         cfg=config,
     )
     cost = step_cost(c.crash_vehicle, c.crash_object, c.crash_human, ev["oor_lat"], config)
-    return _Outcome(t1, pose[0], heading, speed, act, present, c, loc, ev, on_line, terms, cost)
+    return Outcome(t1, motion, present, c, loc, ev, on_line, terms, cost)
 
 
 def _keep(active: NDArray[np.bool_] | None, new: NDArray, old: NDArray) -> NDArray:
@@ -240,49 +246,7 @@ def _keep(active: NDArray[np.bool_] | None, new: NDArray, old: NDArray) -> NDArr
     return np.where(active.reshape(-1, *([1] * (new.ndim - 1))), new, old)
 
 
-def _next_state(state: SimState, o: _Outcome, reward: NDArray[np.float32], cost: NDArray[np.float32]) -> SimState:
-    active = ~state.done
-    keep = None if active.all() else active
-    c, ev, loc = o.contacts, o.events, o.loc
-    trace = state.trace
-    if trace is not None:
-        trace = trace.copy()
-        idx = np.flatnonzero(active)
-        trace[idx, o.t1[idx]] = np.concatenate([o.xy, o.heading[:, None]], axis=1)[idx]
-    return SimState(
-        row=state.row,
-        t=_keep(keep, o.t1, state.t),
-        ego_xy=_keep(keep, o.xy, state.ego_xy),
-        heading=_keep(keep, o.heading, state.heading),
-        speed=_keep(keep, o.speed, state.speed),
-        steering=_keep(keep, o.act[:, 0], state.steering),
-        throttle=_keep(keep, o.act[:, 1], state.throttle),
-        prev_heading=_keep(keep, state.heading, state.prev_heading),
-        route_long=_keep(keep, loc.long, state.route_long),
-        route_lat=_keep(keep, loc.lat, state.route_lat),
-        rc_raw=_keep(keep, loc.rc_raw, state.rc_raw),
-        rc=_keep(keep, loc.rc, state.rc),
-        present=_keep(keep, o.present, state.present),
-        eligible=state.eligible,
-        done=state.done | (active & (ev["terminated"] | ev["truncated"])),
-        terminated=state.terminated | (active & ev["terminated"]),
-        truncated=state.truncated | (active & ev["truncated"]),
-        crash_vehicle=state.crash_vehicle | (active & c.crash_vehicle),
-        crash_human=state.crash_human | (active & c.crash_human),
-        crash_object=state.crash_object | (active & c.crash_object),
-        out_of_road=state.out_of_road | (active & ev["oor"]),
-        success=state.success | (active & ev["success"]),
-        on_line_steps=state.on_line_steps + (active & o.on_line),
-        reward_sum=state.reward_sum + reward,
-        cost_sum=state.cost_sum + cost,
-        min_ttc=np.where(active, np.minimum(state.min_ttc, c.ttc), state.min_ttc).astype(F32),
-        steps=state.steps + active,
-        trace=trace,
-        identity_rows=state.identity_rows,
-    )
-
-
-def _step_info(state: SimState, o: _Outcome, reward: NDArray[np.float32], cost: NDArray[np.float32]) -> StepInfo:
+def _step_info(state: SimState, o: Outcome, reward: NDArray[np.float32], cost: NDArray[np.float32]) -> StepInfo:
     active = ~state.done
     keep = None if active.all() else active
     c, ev, loc = o.contacts, o.events, o.loc
@@ -310,15 +274,15 @@ def _step_info(state: SimState, o: _Outcome, reward: NDArray[np.float32], cost: 
     )
 
 
-def _advance(
-    batch: ScenarioBatch, state: SimState, pose: tuple[NDArray, NDArray, NDArray], act: NDArray, config: SimConfig
-) -> tuple[SimState, StepInfo]:
-    """Evaluate the world at t + 1 around the moved ego, then build the next state (module docstring)."""
-    o = _evaluate(batch, state, pose, act, config)
+def _advance(batch: ScenarioBatch, state: SimState, motion: EgoMotion, config: SimConfig) -> tuple[SimState, StepInfo]:
+    """Evaluate the world at t + 1 around the moved ego, then build the next state (`transition.step_state`)."""
+    o = _evaluate(batch, state, motion, config)
     active = ~state.done
     reward = np.where(active, o.terms["total"], 0.0).astype(F32)
     cost = np.where(active, o.cost, 0.0).astype(F32)
-    return _next_state(state, o, reward, cost), _step_info(state, o, reward, cost)
+    values = o.values()
+    values["reward_sum"], values["cost_sum"] = reward, cost
+    return step_state(state, values), _step_info(state, o, reward, cost)
 
 
 def reset_rows(

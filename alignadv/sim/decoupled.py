@@ -2,18 +2,21 @@
 
 Background agents follow their logs and never react to the ego, and a step's contacts, events and
 reward only decide when an episode ends and what it scores. So for a policy that reads from the
-state only the ego's own quantities (`row`, `t`, `ego_xy`, `heading`, `speed`, `steering`,
-`throttle`, `prev_heading`, `route_long`, `route_lat`, `rc_raw`, `rc`, `eligible`, `steps`) and
-not `present`, the episode flags or the sums, the rollout splits in two phases per chunk of W steps:
+state only the ego's own quantities (`EGO_FIELDS`: `row`, `t`, `ego_xy`, `heading`, `speed`,
+`velocity`, `chassis`, `steering`, `throttle`, `prev_heading`, `route_long`, `route_lat`, `rc_raw`,
+`rc`, `eligible`, `steps`) and not `present`, the episode flags or the sums — the policy is handed an
+`EgoView` that raises on anything else, so the contract is checked, not assumed — the rollout splits
+in two phases per chunk of W steps:
 
-1. the ego alone: policy → `apply_action` → `localize`, W times (the policy sees the state exactly as
+1. the ego alone: policy → `dynamics.advance` → `localize`, W times (the policy sees the state exactly as
    `core.rollout` shows it on every row that is still running; `present` stays at the chunk start
    value and the flags are not updated during the chunk);
 2. the world, for all W × B (step, environment) pairs in one vectorised call of the simulator's own
    `core.outcome` (contacts, TTC, line contacts, events, reward, cost), after the agents' presence
    (the spawn filter, a recurrence over steps) is carried through the chunk; then the episode
-   bookkeeping of `core._next_state` is folded over the W steps (a row stops at its first
-   terminating / truncating step; float sums accumulate in the same order).
+   bookkeeping is folded over the W steps (a row stops at its first
+   terminating / truncating step; float sums accumulate in the same order) by `transition.fold_states`,
+   the same rules `core.step` applies one step at a time.
 
 The final state equals `core.rollout`'s field for field (tested on the rule expert, the search
 expert's plans and random policies); a row that ends inside a chunk costs the rest of that chunk's
@@ -33,10 +36,11 @@ from numpy.typing import NDArray
 from alignadv.sim.batch import AgentFrame, ScenarioBatch, agents_at
 from alignadv.sim.config import SimConfig
 from alignadv.sim.contacts import VEHICLE, Ego, in_spawn_box
-from alignadv.sim.core import Policy, _Outcome, moved_ego, offsets, outcome, reset
-from alignadv.sim.dynamics import apply_action
+from alignadv.sim.core import Policy, moved_ego, offsets, outcome, reset
+from alignadv.sim.dynamics import EgoMotion, advance
 from alignadv.sim.route import Localization, localize
 from alignadv.sim.state import SimState
+from alignadv.sim.transition import fold_states
 
 F32 = np.float32
 
@@ -62,33 +66,59 @@ def rollout(
     return state
 
 
+EGO_FIELDS = frozenset(
+    {"row", "t", "ego_xy", "heading", "speed", "velocity", "chassis", "steering", "throttle", "prev_heading",
+     "route_long", "route_lat", "rc_raw", "rc", "eligible", "steps", "batch_size", "identity_rows"}
+)  # fmt: skip
+"""What a policy may read of the state it is given in `rollout` (module docstring)."""
+
+
+class EgoView:
+    """A SimState seen through `EGO_FIELDS` only: reading anything else (presence, flags, sums) raises,
+    so a policy that would read the world's verdicts mid-chunk fails loudly instead of acting on stale data."""
+
+    __slots__ = ("_state",)
+
+    def __init__(self, state: SimState) -> None:
+        object.__setattr__(self, "_state", state)
+
+    def __getattr__(self, name: str) -> Any:
+        if name not in EGO_FIELDS:
+            raise AttributeError(
+                f"decoupled.rollout: a policy may read only the ego's own state ({', '.join(sorted(EGO_FIELDS))}); "
+                f"{name!r} is not known mid-chunk — use core.rollout for this policy"
+            )
+        return getattr(self._state, name)
+
+    @property
+    def state(self) -> SimState:
+        """The underlying state (for code that knows it needs only ego fields, e.g. `take_state`)."""
+        return self._state
+
+
 def _chunk(batch: ScenarioBatch, policy: Policy, state: SimState, w: int, config: SimConfig) -> SimState:
     """W steps of every environment: the ego alone (phase 1), then the world at once (phase 2)."""
     rows, last = state.row, batch.last_frame[state.row]
     view = state
     t_prev: list[NDArray[np.int32]] = []
-    xy: list[NDArray[np.float32]] = []
-    heading: list[NDArray[np.float32]] = []
-    speed: list[NDArray[np.float32]] = []
-    act: list[NDArray[np.float32]] = []
+    motions: list[EgoMotion] = []
     locs: list[Localization] = []
     for _ in range(w):
-        new_xy, new_h, new_v, a = apply_action(
-            view.ego_xy, view.heading, view.speed, policy(view), config.dt, config.vehicle
-        )
-        loc = localize(batch.route, new_xy, rows)
+        m = advance(view, policy(EgoView(view)), config)  # type: ignore[arg-type]
+        loc = localize(batch.route, m.xy, rows)
         t_prev.append(view.t)
-        for seq, value in ((xy, new_xy), (heading, new_h), (speed, new_v), (act, a)):
-            seq.append(value)
+        motions.append(m)
         locs.append(loc)
         view = replace(
             view,
             t=np.minimum(view.t + 1, last).astype(np.int32),
-            ego_xy=new_xy,
-            heading=new_h,
-            speed=new_v,
-            steering=a[:, 0],
-            throttle=a[:, 1],
+            ego_xy=m.xy,
+            heading=m.heading,
+            speed=m.speed,
+            velocity=m.velocity,
+            chassis=m.chassis,
+            steering=m.action[:, 0],
+            throttle=m.action[:, 1],
             prev_heading=view.heading,
             route_long=loc.long,
             route_lat=loc.lat,
@@ -98,14 +128,12 @@ def _chunk(batch: ScenarioBatch, policy: Policy, state: SimState, w: int, config
         )
     live = np.flatnonzero(~state.done)
     if len(live) == len(state.row):
-        return _fold(batch, state, np.stack(t_prev), xy, heading, speed, act, locs, config)
+        return _fold(batch, state, np.stack(t_prev), motions, locs, config)
     # rows done before the chunk do not change: evaluate the world for the others only
     sub = take_state(state, live)
+    motion_sub = [EgoMotion(*(getattr(m, f.name)[live] for f in fields(EgoMotion))) for m in motions]
     loc_sub = [Localization(*(getattr(x, f)[live] for f in Localization.__dataclass_fields__)) for x in locs]
-    new = _fold(
-        batch, sub, np.stack(t_prev)[:, live], [v[live] for v in xy], [v[live] for v in heading],
-        [v[live] for v in speed], [v[live] for v in act], loc_sub, config,
-    )  # fmt: skip
+    new = _fold(batch, sub, np.stack(t_prev)[:, live], motion_sub, loc_sub, config)
     merged: dict[str, Any] = {}
     for f in fields(SimState):
         old, part = getattr(state, f.name), getattr(new, f.name)
@@ -132,10 +160,7 @@ def _fold(
     batch: ScenarioBatch,
     state: SimState,
     t_prev: NDArray[np.int32],
-    xy: list[NDArray[np.float32]],
-    heading: list[NDArray[np.float32]],
-    speed: list[NDArray[np.float32]],
-    act: list[NDArray[np.float32]],
+    motions: list[EgoMotion],
     locs: list[Localization],
     config: SimConfig,
 ) -> SimState:
@@ -144,16 +169,15 @@ def _fold(
     rows_w = np.tile(state.row, w)
     last_w = batch.last_frame[rows_w]
     t1 = np.minimum(t_prev.reshape(-1) + 1, last_w).astype(np.int32)
-    pose = (np.concatenate(xy), np.concatenate(heading), np.concatenate(speed))
-    a = np.concatenate(act)
+    motion = EgoMotion(*(np.concatenate([getattr(m, f.name) for m in motions]) for f in fields(EgoMotion)))
     loc = Localization(*(np.concatenate([getattr(x, f) for x in locs]) for f in Localization.__dataclass_fields__))
-    ego = moved_ego(batch, rows_w, pose, config)
+    ego = moved_ego(batch, rows_w, motion, config)
     frame = agents_at(batch, rows_w, t1)
-    d = offsets(frame, pose[0])
+    d = offsets(frame, motion.xy)
     present = _presence(frame, state, ego, config, d, (t_prev.reshape(-1) + 1 <= last_w), w)
     long_prev = np.concatenate([state.route_long, loc.long[:-b]]) if w > 1 else state.route_long
-    o = outcome(batch, rows_w, t1, pose, a, frame, present, ego, d, loc, long_prev, config)
-    return _next_state(state, o, w, b)
+    o = outcome(batch, rows_w, t1, motion, frame, present, ego, d, loc, long_prev, config)
+    return fold_states(state, o.values(), w)
 
 
 def _presence(
@@ -187,68 +211,3 @@ def _presence(
         prev = shown[s] & (prev | ~blocked[s]) & alive[s]
         out[s] = prev
     return out
-
-
-def _next_state(state: SimState, o: _Outcome, w: int, b: int) -> SimState:
-    """`core._next_state` folded over W steps: each row advances through its steps until it is done."""
-    ev, c = o.events, o.contacts
-    ends = (ev["terminated"] | ev["truncated"]).reshape(w, b)
-    ended_before = np.logical_or.accumulate(np.concatenate([state.done[None], ends[:-1]]), axis=0)
-    active = ~ended_before  # [W, B], a prefix of steps per row
-    n_act = active.sum(axis=0)
-    moved = n_act > 0
-    k_last = np.maximum(n_act - 1, 0)
-    cols = np.arange(b)
-
-    def at_last(values: NDArray, old: NDArray) -> NDArray:
-        v = values.reshape(w, b, *values.shape[1:])[k_last, cols]
-        return np.where(moved.reshape(-1, *([1] * (v.ndim - 1))), v, old)
-
-    def any_active(flag: NDArray[np.bool_]) -> NDArray[np.bool_]:
-        return np.asarray((active & flag.reshape(w, b)).any(axis=0))
-
-    def accumulate(start: NDArray[np.float32], per_step: NDArray) -> NDArray[np.float32]:
-        steps = np.where(active, per_step.reshape(w, b), 0.0).astype(F32)
-        return np.add.accumulate(np.concatenate([start[None], steps]), axis=0, dtype=F32)[-1]
-
-    heading_w = o.heading.reshape(w, b)
-    prev_heading = np.where(k_last == 0, state.heading, heading_w[np.maximum(k_last - 1, 0), cols])
-    trace = state.trace
-    if trace is not None:
-        trace = trace.copy()
-        kk, bb = np.nonzero(active)
-        i = kk * b + bb
-        trace[bb, o.t1[i]] = np.concatenate([o.xy[i], o.heading[i, None]], axis=1)
-    loc = o.loc
-    ttc = np.where(active, c.ttc.reshape(w, b), np.inf).min(axis=0)
-    return SimState(
-        row=state.row,
-        t=at_last(o.t1, state.t),
-        ego_xy=at_last(o.xy, state.ego_xy),
-        heading=at_last(o.heading, state.heading),
-        speed=at_last(o.speed, state.speed),
-        steering=at_last(o.act[:, 0], state.steering),
-        throttle=at_last(o.act[:, 1], state.throttle),
-        prev_heading=np.where(moved, prev_heading, state.prev_heading).astype(F32),
-        route_long=at_last(loc.long, state.route_long),
-        route_lat=at_last(loc.lat, state.route_lat),
-        rc_raw=at_last(loc.rc_raw, state.rc_raw),
-        rc=at_last(loc.rc, state.rc),
-        present=at_last(o.present, state.present),
-        eligible=state.eligible,
-        done=state.done | any_active(ends.reshape(-1)),
-        terminated=state.terminated | any_active(ev["terminated"]),
-        truncated=state.truncated | any_active(ev["truncated"]),
-        crash_vehicle=state.crash_vehicle | any_active(c.crash_vehicle),
-        crash_human=state.crash_human | any_active(c.crash_human),
-        crash_object=state.crash_object | any_active(c.crash_object),
-        out_of_road=state.out_of_road | any_active(ev["oor"]),
-        success=state.success | any_active(ev["success"]),
-        on_line_steps=(state.on_line_steps + (active & o.on_line.reshape(w, b)).sum(axis=0)).astype(np.int32),
-        reward_sum=accumulate(state.reward_sum, o.terms["total"]),
-        cost_sum=accumulate(state.cost_sum, o.cost),
-        min_ttc=np.minimum(state.min_ttc, ttc).astype(F32),
-        steps=(state.steps + n_act).astype(np.int32),
-        trace=trace,
-        identity_rows=state.identity_rows,
-    )

@@ -1,4 +1,12 @@
-"""Ego dynamics: MetaDrive-order action -> (acceleration, steering angle) -> kinematic bicycle step.
+"""Ego dynamics: MetaDrive-order action -> the next ego pose, by the raycast vehicle or a kinematic bicycle.
+
+`advance` is what the simulator calls: with `SimConfig.dynamics == "raycast"` (the default) the ego is
+MetaDrive's Bullet raycast vehicle (`sim/vehicle.py`, sideslip, load transfer, tyre friction, the
+reported pose one physics sub-step behind the body); with `"kinematic"` it is the bicycle below (the
+model of earlier versions, kept for comparison and as the expert's self-forecast). `spawn` gives the
+ego's initial speed, velocity and chassis as MetaDrive's reset does.
+
+The kinematic model:
 
 Action a = [steering, throttle_brake] in [-1, 1]^2 (MetaDrive's order; values outside are clipped,
 as `BaseVehicle._preprocess_action` does). The mapping and its measured MetaDrive counterpart are
@@ -16,11 +24,15 @@ arithmetic on arrays [B]; it must never look at scenarios or agents.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Protocol
+
 import numpy as np
 from numpy.typing import NDArray
 
 from alignadv.scenario.types import wrap_angle
-from alignadv.sim.config import VehicleLimits
+from alignadv.sim import vehicle
+from alignadv.sim.config import SimConfig, VehicleLimits
 
 F32 = np.float32
 Array = NDArray[np.float32]
@@ -76,13 +88,81 @@ def bicycle_step(
 def apply_action(
     xy: Array, heading: Array, speed: Array, action: NDArray[np.floating], dt: float, limits: VehicleLimits
 ) -> tuple[Array, Array, Array, Array]:
-    """Clip `action` [B, 2] and advance the bicycle: (xy, heading, speed, clipped action)."""
+    """The kinematic model: clip `action` [B, 2] and advance the bicycle: (xy, heading, speed, clipped action)."""
     a = clip_action(action)
     accel = longitudinal_acceleration(a[:, 1], speed, limits)
     new_xy, new_heading, new_speed = bicycle_step(
         xy, heading, speed, accel, steering_angle(a[:, 0], limits), dt, limits
     )
     return new_xy, new_heading, new_speed, a
+
+
+@dataclass(frozen=True)
+class EgoMotion:
+    """The ego after one step of its dynamics, [B] each (float32).
+
+    xy [B, 2] m and heading rad: the reported pose; speed m/s (>= 0); velocity [B, 2] m/s, world frame (with
+    sideslip under "raycast"; speed × heading direction under "kinematic"); chassis [B, 13] the raycast body
+    (`sim/vehicle.py`; under "kinematic" only the pose and velocity slots are kept up to date); action [B, 2]
+    the clipped action that was applied.
+    """
+
+    xy: Array
+    heading: Array
+    speed: Array
+    velocity: Array
+    chassis: Array
+    action: Array
+
+
+class EgoState(Protocol):
+    """What `advance` reads of a state (SimState or the decoupled rollout's view)."""
+
+    @property
+    def ego_xy(self) -> Array: ...
+    @property
+    def heading(self) -> Array: ...
+    @property
+    def speed(self) -> Array: ...
+    @property
+    def velocity(self) -> Array: ...
+    @property
+    def chassis(self) -> Array: ...
+
+
+def advance(state: EgoState, action: NDArray[np.floating], config: SimConfig) -> EgoMotion:
+    """One dt step of every ego under `action` float[B, 2] = [steering, throttle_brake] (module docstring)."""
+    if config.dynamics == "raycast":
+        a = clip_action(action)
+        chassis, xy, heading, speed, velocity = vehicle.step(state.chassis, a, config.raycast)
+        return EgoMotion(xy, heading, speed, velocity, chassis, a)
+    xy, heading, speed, a = apply_action(state.ego_xy, state.heading, state.speed, action, config.dt, config.vehicle)
+    velocity = heading_velocity(heading, speed)
+    chassis = state.chassis.copy()
+    chassis[:, vehicle.POS.start : vehicle.POS.start + 2] = xy
+    chassis[:, vehicle.VEL.start : vehicle.VEL.start + 2] = velocity
+    return EgoMotion(xy, heading, speed, velocity, chassis, a)
+
+
+def spawn(xy: Array, heading: Array, logged_velocity: Array, config: SimConfig) -> tuple[Array, Array, Array]:
+    """(speed [B], velocity [B, 2], chassis [B, 13]) of egos placed at xy / heading with the SDC's logged velocity.
+
+    "raycast": ScenarioEnv's reset — the body takes the logged velocity vector whole (`set_velocity`), so the
+    speed is its norm. "kinematic": the forward component, clipped at 0 (no reverse), along the heading.
+    """
+    if config.dynamics == "raycast":
+        velocity = np.asarray(logged_velocity, F32)
+        speed = np.hypot(velocity[:, 0], velocity[:, 1]).astype(F32)
+    else:
+        cs = np.stack([np.cos(heading), np.sin(heading)], axis=-1).astype(F32)
+        speed = np.maximum(np.sum(logged_velocity * cs, axis=-1), 0.0).astype(F32)
+        velocity = heading_velocity(heading, speed)
+    return speed, velocity, vehicle.spawn_chassis(xy, heading, velocity, config.raycast)
+
+
+def heading_velocity(heading: Array, speed: Array) -> Array:
+    """float32[B, 2]: speed [B] m/s along heading [B] rad (the velocity of a vehicle without sideslip)."""
+    return (speed[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=-1)).astype(F32)
 
 
 # --------------------------------------------------------------------------------------------

@@ -103,6 +103,8 @@ class EgoInput:
     """The ego as the observation needs it (B rows).
 
     xy: float32[B, 2] m; heading: float32[B] rad; speed: float32[B] m/s (>= 0);
+    velocity: float32[B, 2] m/s, world frame, the body's actual velocity (MetaDrive's `vehicle.velocity`, which
+    includes sideslip; the relative velocities of the surrounding vehicles are taken against it);
     last_action: float32[B, 2], the last [steering, throttle_brake] command in [-1, 1] (0 after reset);
     prev_heading: float32[B] rad, the heading one step earlier (= heading after reset);
     long, lat: float32[B] m, the localisation on the reference path (route.localize; lat right +).
@@ -111,6 +113,7 @@ class EgoInput:
     xy: NDArray[np.float32]
     heading: NDArray[np.float32]
     speed: NDArray[np.float32]
+    velocity: NDArray[np.float32]
     last_action: NDArray[np.float32]
     prev_heading: NDArray[np.float32]
     long: NDArray[np.float32]

@@ -116,8 +116,7 @@ def surrounding_vehicles(cfg: ObservationConfig, ego: EgoInput, agents: AgentsIn
     found = np.isfinite(dist[rows, order])
     ch, sh = np.cos(ego.heading)[:, None], np.sin(ego.heading)[:, None]
     r = rel[rows, order]
-    ego_v = ego.speed[:, None] * np.stack([np.cos(ego.heading), np.sin(ego.heading)], axis=1)
-    dv = (agents.velocity[rows, order] - ego_v[:, None, :]) * np.float32(3.6)
+    dv = (agents.velocity[rows, order] - ego.velocity[:, None, :]) * np.float32(3.6)
     vmax = np.float32(cfg.max_speed_km_h)
     vals = np.stack(
         [
@@ -197,7 +196,7 @@ class Observer:
         vel = np.stack([frame.vx, frame.vy], axis=-1)
         agents = gather_agents(shapes, xy, frame.heading, vel, state.present, state.t)
         ego = EgoInput(
-            xy=state.ego_xy, heading=state.heading, speed=state.speed,
+            xy=state.ego_xy, heading=state.heading, speed=state.speed, velocity=state.velocity,
             last_action=np.stack([state.steering, state.throttle], axis=1), prev_heading=state.prev_heading,
             long=state.route_long, lat=state.route_lat,
         )  # fmt: skip

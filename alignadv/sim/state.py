@@ -29,7 +29,11 @@ class SimState:
     t:             int32[B], current log frame (background agents are shown at this frame).
     ego_xy:        float32[B, 2], metres, ego box centre, scenario frame.
     heading:       float32[B], radians in [-pi, pi), counter-clockwise from +x.
-    speed:         float32[B], m/s, >= 0 (no reverse).
+    speed:         float32[B], m/s, >= 0: the norm of `velocity` (MetaDrive's `BaseVehicle.speed`).
+    velocity:      float32[B, 2], m/s, world frame, the ego body's velocity (with sideslip: not along `heading`
+                   in a turn under the raycast dynamics).
+    chassis:       float32[B, 13], the raycast vehicle's rigid body (`sim/vehicle.py`: centre of mass xyz,
+                   quaternion wxyz, linear and angular velocity); one physics sub-step ahead of the reported pose.
     steering:      float32[B], last steering action in [-1, 1] (front-wheel angle / max_steering).
     throttle:      float32[B], last throttle/brake action in [-1, 1].
     prev_heading:  float32[B], radians, heading before the last step (yaw rate = wrap(heading - prev) / dt).
@@ -63,6 +67,8 @@ class SimState:
     ego_xy: F32
     heading: F32
     speed: F32
+    velocity: F32
+    chassis: F32
     steering: F32
     throttle: F32
     prev_heading: F32

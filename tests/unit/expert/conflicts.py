@@ -29,7 +29,7 @@ def variant(base: Scenario, path: Path, name: str) -> AdversarialVariant:
     vel = (path(t + 0.05) - path(t - 0.05)) / 0.1
     heading = np.arctan2(vel[:, 1], vel[:, 0])
     return AdversarialVariant(
-        id=f"{base.id}/{name}",
+        id=f"{base.id}.{name}",
         base_id=base.id,
         adversary_id="a1",
         start_index=1,
