@@ -4,15 +4,15 @@ Reference tool only (never imported by alignadv): run it with the MetaDrive venv
 ``benchmarks/metadrive/setup.sh`` creates; it reuses ``benchmarks/metadrive/replay_check.py``'s
 offline patches and restricted unpickler.
 
-    benchmarks/.venv-metadrive/bin/python results/sim/metadrive_probe/probe.py trace OUT.json.gz [DATA_DIR]
-    benchmarks/.venv-metadrive/bin/python results/sim/metadrive_probe/probe.py dynamics OUT.json.gz [FILE.pkl]
+    benchmarks/.venv-metadrive/bin/python benchmarks/metadrive/probe.py trace OUT.json.gz [DATA_DIR]
+    benchmarks/.venv-metadrive/bin/python benchmarks/metadrive/probe.py dynamics OUT.json.gz [FILE.pkl]
 
 ``trace``: every real file, ScenarioEnv defaults, in replay mode (ReplayEgoCarPolicy) and with the
 constant action [0, 0.5]; every episode runs T - 1 steps (past MetaDrive's done) and each step's
 ego pose, route completion, lateral offset, reward terms, cost and contact flags are stored.
 ``dynamics``: the ego's step response (speed, heading, position) to constant actions, without
 traffic, from rest (and from 8 / 15 m/s for steering), on one scenario (default scene-0553, where
-the ego starts at rest).
+the ego starts at rest). The recorded outputs are results/sim/metadrive_probe/{trace,dynamics}.json.gz.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 DATA = Path("/work/shared/data/scenarionet")
 sys.path.insert(0, str(ROOT / "benchmarks" / "metadrive"))
 

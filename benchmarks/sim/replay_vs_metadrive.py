@@ -1,12 +1,13 @@
 """Compare the simulator with MetaDrive 0.4.3 ScenarioEnv on the real ScenarioNet files.
 
-    .venv/bin/python results/sim/replay_vs_metadrive.py            # writes results/sim/replay_vs_metadrive.json
+    .venv/bin/python -m benchmarks.sim.replay_vs_metadrive     # writes results/sim/replay_vs_metadrive.json
 
 Sources of MetaDrive numbers (any missing one is skipped and said so in the JSON):
   * the reference note `shared/reference/METADRIVE_SCENARIOENV.md` (Waymo replay table, nuScenes statements);
   * `benchmarks/results/metadrive_replay_real.json` (the benchmark engineer's ScenarioEnv runs: replay
     and constant [0, 0.5], with each episode's sampled engine and brake forces);
-  * `results/sim/metadrive_probe/trace.json.gz` (probe.py: per-step ScenarioEnv values on every file).
+  * `results/sim/metadrive_probe/trace.json.gz` (recorded by benchmarks/metadrive/probe.py: per-step
+    ScenarioEnv values on every file).
 
 Sections: `replay` (our verdicts per scenario vs both MetaDrive sources), `same_pose` (our reward,
 route completion, lateral offset and contact flags evaluated at MetaDrive's own replayed poses,
@@ -32,13 +33,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
+from alignadv.geometry import pairwise_overlaps  # noqa: E402
 from alignadv.scenario.scenarionet import read_scenarionet_file  # noqa: E402
 from alignadv.scenario.types import AgentType, Scenario  # noqa: E402
 from alignadv.settings import get_settings  # noqa: E402
 from alignadv.sim.batch import ScenarioBatch  # noqa: E402
 from alignadv.sim.config import SimConfig, VehicleLimits, replay_config  # noqa: E402
 from alignadv.sim.core import rollout  # noqa: E402
-from alignadv.sim.geometry import pairwise_overlaps  # noqa: E402
 from alignadv.sim.metrics import episode_metrics  # noqa: E402
 from alignadv.sim.tracking import TrackingController, tracking_errors  # noqa: E402
 
@@ -340,7 +341,7 @@ def main() -> None:
     replay = replay_section(scs, bench)
     result = {
         "generated": time.strftime("%Y-%m-%d %H:%M:%S"),
-        "command": "python results/sim/replay_vs_metadrive.py",
+        "command": "python -m benchmarks.sim.replay_vs_metadrive",
         "python": platform.python_version(),
         "numpy": np.__version__,
         "sources": {

@@ -1,6 +1,6 @@
 """Quick throughput of the simulator core (observation off): `core.step` per-step wall times.
 
-    PYTHONPATH=. .venv/bin/python results/sim/step_speed.py
+    .venv/bin/python -m benchmarks.sim.step_speed
 
 Real rows: the 17 ScenarioNet files tiled to B; synthetic rows: `synthesize(32, seed=2)` tiled.
 Random actions (steering ±0.1, throttle 0–0.6), finished environments autoreset with `reset_rows`
