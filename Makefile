@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.alignadv-installed
 # pytest workers: both cores of the reference machine; override with `make test XDIST=0`.
 XDIST  ?= 2
 
-.PHONY: setup test test-fast lint format bench demo proto clean help
+.PHONY: setup test test-fast lint format bench demo docker-demo proto clean help
 
 help:  ## list targets
 	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -47,6 +47,10 @@ bench: $(STAMP)  ## benchmarks; JSON results under benchmarks/results/
 
 demo: $(STAMP)  ## import the real scenarios, summarise and render them to runs/demo/
 	$(PY) -m alignadv.demo
+
+docker-demo:  ## the demo in the Docker image (docker compose), writing to ./runs as the host user
+	mkdir -p runs
+	HOST_UID=$$(id -u) HOST_GID=$$(id -g) docker compose run --rm --build demo
 
 clean:  ## remove build outputs (keeps .venv)
 	rm -rf runs/ .pytest_cache .mypy_cache .ruff_cache build *.egg-info
