@@ -71,3 +71,28 @@ class PolicyBundleError(AlignADVError):
     def __init__(self, path: str, message: str) -> None:
         self.path = path
         super().__init__(f"{path}: {message}")
+
+
+class LimitExceededError(AlignADVError):
+    """An input file asks for more than an import limit allows (size, agents, frames, allocation...).
+
+    `path` names the file, `limit` the `ImportLimits` field, `value` what the file asked for.
+    """
+
+    exit_code = 10
+
+    def __init__(self, path: str, what: str, value: int, limit: str, allowed: int) -> None:
+        self.path, self.limit, self.value, self.allowed = path, limit, value, allowed
+        super().__init__(f"{path}: {what} {value:,} exceeds the import limit {limit} = {allowed:,}")
+
+
+class ConfigError(AlignADVError):
+    """A job configuration file is unreadable or does not match its schema (unknown key, wrong type)."""
+
+    exit_code = 11
+
+
+class EnvUsageError(AlignADVError, ValueError):
+    """A gymnasium environment was called the wrong way (bad action, option, mask; stepping a finished episode)."""
+
+    exit_code = 12

@@ -1,14 +1,17 @@
-"""Dataset folders: a manifest plus one protobuf file per scenario, written atomically.
+"""Dataset folders: a manifest plus one protobuf file per scenario, written atomically, read verified.
 
 Layout of a dataset folder::
 
     manifest.json            ids, files, sha256 per scenario, splits, import/synthesis report
     scenarios/<id>.pb        alignadv.v1.Scenario messages (alignadv/wire/codec.py)
 
-The manifest names exactly the data an experiment used: each entry's sha256 is the hash of its
-file's bytes, and `content_hash` hashes all (id, sha256) pairs. `write_dataset` builds the folder
-under a temporary sibling name and renames it into place, so a crash never leaves half a dataset;
-readers verify every file against the manifest and refuse a mismatch.
+`write_dataset` builds the folder under a hidden sibling and renames it into place
+(`folders.write_atomically`), so a crash never leaves half a dataset; it replaces an existing
+folder only with `overwrite` and only when that folder is itself a complete dataset and not the
+job's source (`folders.check_target`). Reads trust nothing: the manifest is checked completely
+(`manifest.parse_manifest`: schema, safe unique ids, files exactly `scenarios/<id>.pb`, recomputed
+content hash), each file must resolve inside the dataset, match its size and sha256, decode, and
+hold the scenario its entry names. Every error is one line naming the file.
 """
 
 from __future__ import annotations
@@ -16,88 +19,84 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
-import os
-import re
-import shutil
-from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import asdict, dataclass, field
+import logging
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from alignadv.errors import DatasetError
+from alignadv.errors import CodecError, DatasetError, ScenarioValidationError
+from alignadv.scenario import folders
 from alignadv.scenario.codec import decode_scenario, encode_scenario
+from alignadv.scenario.limits import DEFAULT_LIMITS, ImportLimits, check_count
+from alignadv.scenario.manifest import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    MANIFEST_NAME,
+    MAX_MANIFEST_BYTES,
+    SCENARIO_DIR,
+    Manifest,
+    ManifestEntry,
+    content_hash,
+    entry_file,
+    parse_manifest,
+)
 from alignadv.scenario.types import AgentType, Scenario
 
-MANIFEST_NAME = "manifest.json"
-SCENARIO_DIR = "scenarios"
-FORMAT_NAME = "alignadv-dataset"
-FORMAT_VERSION = 1
-_SAFE_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,199}$")
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "MANIFEST_NAME",
+    "SCENARIO_DIR",
+    "DatasetKind",
+    "Manifest",
+    "ManifestEntry",
+    "content_hash",
+    "iter_dataset",
+    "load_dataset",
+    "load_scenario",
+    "read_entry",
+    "read_manifest",
+    "write_dataset",
+]
+_log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class ManifestEntry:
-    """One scenario of a dataset (sizes in bytes, duration in seconds)."""
+class DatasetKind:
+    """`folders.FolderKind` of a dataset folder: replaceable when its manifest is valid and it holds
+    nothing but the manifest and the files the manifest lists."""
 
-    id: str
-    file: str
-    sha256: str
-    bytes: int
-    source: str
-    num_agents: int
-    num_frames: int
-    num_vehicles: int
-    num_lanes: int
-    road_family: str
+    label = "dataset"
 
+    def replace_problem(self, folder: Path) -> str | None:
+        try:
+            manifest = read_manifest(folder)
+        except DatasetError as exc:
+            return f"it is not a valid dataset ({exc})"
+        listed = {Path(e.file).name for e in manifest.entries}
+        extra = [p.name for p in folder.iterdir() if p.name not in (MANIFEST_NAME, SCENARIO_DIR)]
+        scenarios = folder / SCENARIO_DIR
+        if scenarios.is_dir() and not scenarios.is_symlink():
+            unlisted = [p.name for p in scenarios.iterdir() if p.name not in listed or not p.is_file()]
+            extra += [f"{SCENARIO_DIR}/{name}" for name in unlisted]
+        elif scenarios.exists():
+            extra.append(SCENARIO_DIR)
+        if extra:
+            return f"it holds {len(extra)} item(s) its manifest does not list ({', '.join(sorted(extra)[:3])})"
+        return None
 
-@dataclass(frozen=True)
-class Manifest:
-    """A dataset's table of contents."""
-
-    name: str
-    created: str
-    entries: tuple[ManifestEntry, ...]
-    splits: dict[str, list[str]] = field(default_factory=dict)
-    report: dict[str, Any] = field(default_factory=dict)
-    content_hash: str = ""
-
-    @property
-    def ids(self) -> list[str]:
-        return [e.id for e in self.entries]
-
-    def entry(self, scenario_id: str) -> ManifestEntry:
-        for e in self.entries:
-            if e.id == scenario_id:
-                return e
-        raise DatasetError(f"dataset '{self.name}' has no scenario '{scenario_id}'")
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "format": FORMAT_NAME,
-            "version": FORMAT_VERSION,
-            "name": self.name,
-            "created": self.created,
-            "content_hash": self.content_hash,
-            "num_scenarios": len(self.entries),
-            "splits": self.splits,
-            "report": self.report,
-            "scenarios": [asdict(e) for e in self.entries],
-        }
+    def is_own_leftover(self, folder: Path) -> bool:
+        if any(p.name not in (MANIFEST_NAME, SCENARIO_DIR) for p in folder.iterdir()):
+            return False
+        scenarios = folder / SCENARIO_DIR
+        if scenarios.is_symlink() or (scenarios.exists() and not scenarios.is_dir()):
+            return False
+        return not scenarios.exists() or all(p.suffix == ".pb" and p.is_file() for p in scenarios.iterdir())
 
 
-def content_hash(entries: Sequence[ManifestEntry]) -> str:
-    """sha256 over the sorted (id, sha256) pairs: one name for the exact data of a dataset."""
-    h = hashlib.sha256()
-    for e in sorted(entries, key=lambda e: e.id):
-        h.update(f"{e.id}:{e.sha256}\n".encode())
-    return h.hexdigest()
-
-
-def _entry(s: Scenario, file: str, blob: bytes) -> ManifestEntry:
+def _entry(s: Scenario, blob: bytes) -> ManifestEntry:
     return ManifestEntry(
         id=s.id,
-        file=file,
+        file=entry_file(s.id),
         sha256=hashlib.sha256(blob).hexdigest(),
         bytes=len(blob),
         source=s.source,
@@ -109,11 +108,18 @@ def _entry(s: Scenario, file: str, blob: bytes) -> ManifestEntry:
     )
 
 
-def _prepare_target(out_dir: Path, overwrite: bool) -> None:
-    if out_dir.exists() and not out_dir.is_dir():
-        raise DatasetError(f"{out_dir} exists and is not a folder")
-    if out_dir.is_dir() and any(out_dir.iterdir()) and not overwrite:
-        raise DatasetError(f"{out_dir} is not empty (pass overwrite=True / --overwrite to replace it)")
+def prepare_target(
+    out_dir: Path | str,
+    *,
+    overwrite: bool = False,
+    sources: Sequence[Path | str] = (),
+    notice: Callable[[str], None] | None = None,
+) -> None:
+    """Check (and clean the leftovers of killed writes at) a dataset target before any long work."""
+    out = Path(out_dir)
+    for line in folders.clean_stale(out, DatasetKind()):
+        (notice or _log.warning)(line)
+    folders.check_target(out, DatasetKind(), overwrite=overwrite, sources=[Path(s) for s in sources])
 
 
 def write_dataset(
@@ -124,33 +130,31 @@ def write_dataset(
     report: dict[str, Any] | None = None,
     splits: dict[str, list[str]] | None = None,
     overwrite: bool = False,
+    sources: Sequence[Path | str] = (),
+    notice: Callable[[str], None] | None = None,
 ) -> Manifest:
     """Write `scenarios` as a dataset folder at `out_dir`, atomically; returns its manifest.
 
-    Raises DatasetError on duplicate or unsafe ids, splits naming unknown ids, or a non-empty
-    `out_dir` without `overwrite`. On any error the target is left as it was.
+    Raises DatasetError on duplicate ids, splits naming unknown ids, or a target `prepare_target`
+    refuses (non-empty without `overwrite`, not a dataset, one of `sources`); `notice` receives one
+    line per stale leftover cleaned. On any error the target is left as it was.
     """
-    out_dir = Path(out_dir)
-    _prepare_target(out_dir, overwrite)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    (tmp / SCENARIO_DIR).mkdir(parents=True)
-    try:
+    out = Path(out_dir)
+    prepare_target(out, overwrite=overwrite, sources=sources, notice=notice)
+
+    def build(tmp: Path) -> Manifest:
+        (tmp / SCENARIO_DIR).mkdir()
         entries: list[ManifestEntry] = []
         seen: set[str] = set()
-        for s in scenarios:
-            if not _SAFE_ID.match(s.id):
-                raise DatasetError(f"scenario id '{s.id}' is not a safe file name ([A-Za-z0-9._-], max 200)")
+        for s in scenarios:  # ids were checked by the Scenario constructor (types.SCENARIO_ID_PATTERN)
             if s.id in seen:
                 raise DatasetError(f"duplicate scenario id '{s.id}'")
             seen.add(s.id)
             blob = encode_scenario(s)
-            rel = f"{SCENARIO_DIR}/{s.id}.pb"
-            (tmp / rel).write_bytes(blob)
-            entries.append(_entry(s, rel, blob))
-        splits = {k: list(v) for k, v in (splits or {}).items()}
-        for split, ids in splits.items():
+            folders.inside(tmp / SCENARIO_DIR, f"{s.id}.pb").write_bytes(blob)
+            entries.append(_entry(s, blob))
+        split_ids = {k: list(v) for k, v in (splits or {}).items()}
+        for split, ids in split_ids.items():
             unknown = sorted(set(ids) - seen)
             if unknown:
                 raise DatasetError(f"split '{split}' names unknown scenario(s): {', '.join(unknown[:5])}")
@@ -158,48 +162,30 @@ def write_dataset(
             name=name,
             created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
             entries=tuple(entries),
-            splits=splits,
+            splits=split_ids,
             report=dict(report or {}),
             content_hash=content_hash(entries),
         )
         (tmp / MANIFEST_NAME).write_text(json.dumps(manifest.to_json(), indent=1, default=str) + "\n")
-        _swap_into_place(tmp, out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return manifest
+        return manifest
 
-
-def _swap_into_place(tmp: Path, out_dir: Path) -> None:
-    old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
-    if out_dir.exists():
-        out_dir.rename(old)
-    tmp.rename(out_dir)
-    shutil.rmtree(old, ignore_errors=True)
+    return folders.write_atomically(out, build)
 
 
 def read_manifest(dataset_dir: Path | str) -> Manifest:
-    """Read and check a dataset's manifest; raises DatasetError with the reason."""
+    """Read and fully check a dataset's manifest (`manifest.parse_manifest`); raises DatasetError."""
     path = Path(dataset_dir) / MANIFEST_NAME
     if not path.is_file():
         raise DatasetError(f"{dataset_dir} is not an AlignADV dataset (no {MANIFEST_NAME})")
     try:
-        doc = json.loads(path.read_text())
-        if doc.get("format") != FORMAT_NAME:
-            raise DatasetError(f"{path}: format is '{doc.get('format')}', expected '{FORMAT_NAME}'")
-        if int(doc.get("version", 0)) > FORMAT_VERSION:
-            raise DatasetError(f"{path}: dataset version {doc['version']} is newer than supported {FORMAT_VERSION}")
-        entries = tuple(ManifestEntry(**e) for e in doc["scenarios"])
-        return Manifest(
-            name=doc["name"],
-            created=doc["created"],
-            entries=entries,
-            splits=doc.get("splits", {}),
-            report=doc.get("report", {}),
-            content_hash=doc.get("content_hash", ""),
-        )
-    except (json.JSONDecodeError, KeyError, TypeError) as exc:
-        raise DatasetError(f"{path}: malformed manifest ({type(exc).__name__}: {exc})") from exc
+        if path.stat().st_size > MAX_MANIFEST_BYTES:
+            raise DatasetError(f"{path}: {path.stat().st_size:,} bytes, more than {MAX_MANIFEST_BYTES:,}")
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise DatasetError(f"{path}: cannot read ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError:
+        raise DatasetError(f"{path}: malformed manifest (not UTF-8 text)") from None
+    return parse_manifest(text, str(path))
 
 
 def _select(manifest: Manifest, split: str | None, ids: Sequence[str] | None) -> list[ManifestEntry]:
@@ -210,17 +196,36 @@ def _select(manifest: Manifest, split: str | None, ids: Sequence[str] | None) ->
     return [manifest.entry(i) for i in wanted]
 
 
-def read_entry(dataset_dir: Path | str, entry: ManifestEntry) -> Scenario:
-    """Load one scenario, verifying its sha256 against the manifest."""
-    path = Path(dataset_dir) / entry.file
+def decode_file(blob: bytes, path: Path | str) -> Scenario:
+    """Decode a scenario file's bytes; a CodecError / ScenarioValidationError names `path`."""
     try:
+        return decode_scenario(blob)
+    except CodecError as exc:
+        raise CodecError(f"{path}: {exc}") from exc
+    except ScenarioValidationError as exc:
+        reason = str(exc).removeprefix(f"{exc.field}: ")
+        raise ScenarioValidationError(f"{path}: {exc.field}", reason) from exc
+
+
+def read_entry(dataset_dir: Path | str, entry: ManifestEntry, limits: ImportLimits = DEFAULT_LIMITS) -> Scenario:
+    """Load one scenario: inside the dataset, its size and sha256 as listed, its id the entry's."""
+    root = Path(dataset_dir)
+    path = folders.inside(root, entry_file(entry.id))  # resolved: a symlink out of the dataset is refused
+    try:
+        size = path.stat().st_size
+        check_count(str(path), "file size in bytes", size, "max_file_bytes", limits)
+        if size != entry.bytes:
+            raise DatasetError(f"{path}: {size} bytes, the manifest lists {entry.bytes}")
         blob = path.read_bytes()
     except OSError as exc:
-        raise DatasetError(f"{path}: cannot read ({exc.strerror})") from exc
+        raise DatasetError(f"{path}: cannot read ({exc.strerror or exc})") from exc
     digest = hashlib.sha256(blob).hexdigest()
     if digest != entry.sha256:
         raise DatasetError(f"{path}: content hash {digest[:12]}… does not match the manifest ({entry.sha256[:12]}…)")
-    return decode_scenario(blob)
+    scenario = decode_file(blob, path)
+    if scenario.id != entry.id:
+        raise DatasetError(f"{path}: holds scenario '{scenario.id}', but the manifest lists it as '{entry.id}'")
+    return scenario
 
 
 def iter_dataset(
@@ -239,7 +244,7 @@ def load_dataset(
     return list(iter_dataset(dataset_dir, split=split, ids=ids))
 
 
-def load_scenario(path: Path | str, scenario_id: str | None = None) -> Scenario:
+def load_scenario(path: Path | str, scenario_id: str | None = None, limits: ImportLimits = DEFAULT_LIMITS) -> Scenario:
     """Load one scenario from a .pb file, a ScenarioNet .pkl, or a dataset folder (+ id).
 
     With a dataset folder and no id, the first scenario of the manifest is returned.
@@ -250,16 +255,18 @@ def load_scenario(path: Path | str, scenario_id: str | None = None) -> Scenario:
         if not manifest.entries:
             raise DatasetError(f"{path}: dataset is empty")
         entry = manifest.entry(scenario_id) if scenario_id else manifest.entries[0]
-        return read_entry(path, entry)
+        return read_entry(path, entry, limits)
     if not path.exists():
         raise DatasetError(f"{path}: no such file or folder")
     if path.suffix == ".pb":
         try:
-            return decode_scenario(path.read_bytes())
+            check_count(str(path), "file size in bytes", path.stat().st_size, "max_file_bytes", limits)
+            blob = path.read_bytes()
         except OSError as exc:
             raise DatasetError(f"{path}: cannot read ({exc.strerror})") from exc
+        return decode_file(blob, path)
     if path.suffix == ".pkl":
         from alignadv.scenario.scenarionet import read_scenarionet_file
 
-        return read_scenarionet_file(path)
+        return read_scenarionet_file(path, limits)
     raise DatasetError(f"{path}: unknown scenario file type (expected .pb, .pkl or a dataset folder)")

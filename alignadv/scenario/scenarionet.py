@@ -3,8 +3,12 @@
 `read_scenarionet_file` turns one file into one `Scenario`; `import_scenarionet` reads a folder tree
 of `*.pkl` or a ScenarioNet dataset (`dataset_summary.pkl` + `dataset_mapping.pkl`, both loaded with
 the restricted unpickler) and reports every file it refuses, with a one-line reason, instead of
-stopping. All loading goes through `unpickle.restricted_load`; this module must never call plain
-`pickle.load`, run code from a file, or write anything.
+stopping (`ImportResult.partial`). Every file is bounded by `ImportLimits` (size, agents, frames,
+map points, nesting, allocations); a summary or mapping must be dicts whose entries name files
+inside the folder; a folder that is the unfinished output of a killed write, or an AlignADV export
+whose `alignadv_export.json` lists files that are missing (e.g. no `dataset_summary.pkl`), is
+refused as incomplete. All loading goes through `unpickle.restricted_load`; this module must never
+call plain `pickle.load`, run code from a file, or write anything.
 
 Frame rule (shared with `scenarionet_log.py`): current_index = max(metadata.current_time_index or
 0, 10), i.e. 1 s = 10 frames of history; frames before current_index - 10 are dropped, so an
@@ -24,20 +28,26 @@ gives one window with all its frames.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from alignadv.errors import AlignADVError, DatasetError, ScenarioFormatError
-from alignadv.scenario.scenarionet_log import ROUTE_JUMP_M, SourceLog, load_source_log
+from alignadv.scenario.folders import is_temp_folder
+from alignadv.scenario.limits import DEFAULT_LIMITS, ImportLimits
+from alignadv.scenario.scenarionet_log import ROUTE_JUMP_M, SourceLog, load_source_log, parse_source_dict
 from alignadv.scenario.types import HISTORY_FRAMES, Agents, Scenario, TrafficLights
-from alignadv.scenario.unpickle import restricted_load
+from alignadv.scenario.unpickle import restricted_load, restricted_loads_dict
 
 SUMMARY_FILE = "dataset_summary.pkl"
 MAPPING_FILE = "dataset_mapping.pkl"
+EXPORT_MARKER = "alignadv_export.json"
+"""Written by `scenarionet_export` into every export: format, version and the files it holds."""
 PAPER_WINDOW_FRAMES = 91
 """10 history frames + the current frame + 80 future frames (9.1 s at 10 Hz), the paper's scenario length."""
 PAPER_WINDOW_STRIDE = 80
@@ -52,6 +62,7 @@ class ImportResult:
     windows_skipped: windows left out (SDC nearly static over the future, or not valid at current).
     skipped:         (window id, reason) for each skipped window.
     files:           number of scenario files looked at.
+    partial:         some files were refused but others imported (the CLI exits with its "partial" code).
     """
 
     scenarios: list[Scenario] = field(default_factory=list)
@@ -59,6 +70,10 @@ class ImportResult:
     windows_skipped: int = 0
     skipped: list[tuple[str, str]] = field(default_factory=list)
     files: int = 0
+
+    @property
+    def partial(self) -> bool:
+        return bool(self.refused) and bool(self.scenarios)
 
     def report(self) -> dict[str, object]:
         """A JSON-ready summary (for a dataset manifest's report)."""
@@ -143,15 +158,22 @@ def _validated(path: Path, log: SourceLog, start: int, stop: int, scenario_id: s
         raise ScenarioFormatError(str(path), str(exc)) from exc
 
 
-def read_scenarionet_file(path: str | Path) -> Scenario:
+def read_scenarionet_file(path: str | Path, limits: ImportLimits = DEFAULT_LIMITS) -> Scenario:
     """One ScenarioNet pickle -> one Scenario (the frame, re-centring and route rules of this module).
 
-    Raises UnsafePickleError for a forbidden global, ScenarioFormatError for anything unreadable.
+    Raises UnsafePickleError for a forbidden global, LimitExceededError for a file over `limits`,
+    ScenarioFormatError for anything unreadable (all naming the file).
     """
     path = Path(path)
-    log = load_source_log(path)
+    log = load_source_log(path, limits)
     start = log.current_index - HISTORY_FRAMES
     return _validated(path, log, start, log.num_frames)
+
+
+def read_scenarionet_bytes(data: bytes, name: str, limits: ImportLimits = DEFAULT_LIMITS) -> Scenario:
+    """`read_scenarionet_file` for bytes that did not come from a file (an upload); `name` names them."""
+    log = parse_source_dict(restricted_loads_dict(data, name, limits), name, limits)
+    return _validated(Path(name), log, log.current_index - HISTORY_FRAMES, log.num_frames)
 
 
 def windowed_scenarios(
@@ -184,21 +206,53 @@ def windowed_scenarios(
 # folders and datasets
 
 
-def list_scenario_files(src_dir: Path) -> tuple[list[Path], list[tuple[str, str]]]:
+def check_complete(src_dir: Path) -> None:
+    """Refuse (DatasetError) a folder that is the unfinished output of a write."""
+    if is_temp_folder(src_dir):
+        raise DatasetError(f"{src_dir}: the temporary folder of an unfinished (killed) write; refusing to import it")
+    marker = src_dir / EXPORT_MARKER
+    if marker.is_file():
+        try:
+            doc = json.loads(marker.read_text(encoding="utf-8")) if marker.stat().st_size < 64 << 20 else None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+            doc = None
+        listed = doc.get("files") if isinstance(doc, dict) else None
+        if not isinstance(listed, list) or not all(isinstance(n, str) and "/" not in n for n in listed):
+            raise DatasetError(f"{marker}: malformed export marker; refusing an export that cannot be checked")
+        absent = [n for n in [*listed, SUMMARY_FILE, MAPPING_FILE] if not (src_dir / n).is_file()]
+        if absent:
+            raise DatasetError(f"{src_dir}: incomplete export ({len(absent)} listed file(s) missing, e.g. {absent[0]})")
+    elif (src_dir / MAPPING_FILE).is_file() and not (src_dir / SUMMARY_FILE).is_file():
+        raise DatasetError(f"{src_dir}: incomplete ScenarioNet dataset ({MAPPING_FILE} without {SUMMARY_FILE})")
+
+
+def _listed_path(src_dir: Path, name: Any, folder: Any) -> Path | None:
+    """src_dir / folder / name when both are plain text that stays inside src_dir, else None."""
+    if not isinstance(name, str) or not isinstance(folder, str | None) or "/" in name or "\\" in name:
+        return None
+    path = (src_dir / (folder or "") / name).resolve()
+    return path if path.is_relative_to(src_dir.resolve()) else None
+
+
+def list_scenario_files(
+    src_dir: Path, limits: ImportLimits = DEFAULT_LIMITS
+) -> tuple[list[Path], list[tuple[str, str]]]:
     """Scenario files under `src_dir`: from a ScenarioNet dataset's summary + mapping, else every *.pkl.
 
-    Returns (files, [(file, reason)] for files the summary lists but that are missing).
+    Returns (files, [(file, reason)] for files the summary lists but that are missing or unsafe).
     """
     summary_path, mapping_path = src_dir / SUMMARY_FILE, src_dir / MAPPING_FILE
     if not summary_path.is_file():
         skip = {SUMMARY_FILE, MAPPING_FILE}
         return sorted(p for p in src_dir.rglob("*.pkl") if p.name not in skip and p.is_file()), []
-    summary = restricted_load(summary_path)
-    mapping = restricted_load(mapping_path) if mapping_path.is_file() else {}
+    summary = restricted_load(summary_path, limits)
+    mapping = restricted_load(mapping_path, limits) if mapping_path.is_file() else {}
     files, missing = [], []
     for name in summary:
-        path = src_dir / str(mapping.get(name, "") or "") / str(name)
-        if path.is_file():
+        path = _listed_path(src_dir, name, mapping.get(name, ""))
+        if path is None:
+            missing.append((f"{src_dir}/{str(name)[:80]!r}", f"{SUMMARY_FILE} names a file outside the folder"))
+        elif path.is_file():
             files.append(path)
         else:
             missing.append((str(path), f"listed in {SUMMARY_FILE} but missing"))
@@ -213,25 +267,28 @@ def import_scenarionet(
     stride: int = PAPER_WINDOW_STRIDE,
     min_sdc_motion_m: float = 2.0,
     progress: Callable[[list[Path], int], Iterable[Path]] | None = None,
+    limits: ImportLimits = DEFAULT_LIMITS,
 ) -> ImportResult:
     """Import every scenario file under `src_dir` (folder tree or ScenarioNet dataset).
 
-    A refused or broken file is reported in `refused` and the import goes on. `progress`, if given,
-    wraps the file list: progress(files, total) -> iterable (e.g. around `alignadv.cli.common.track`).
-    Raises DatasetError when `src_dir` is not a folder.
+    A refused, broken or over-limit file is reported in `refused` and the import goes on.
+    `progress`, if given, wraps the file list: progress(files, total) -> iterable (e.g. around
+    `alignadv.cli.common.track`). Raises DatasetError when `src_dir` is not a folder or is an
+    incomplete write (`check_complete`).
     """
     if window_frames <= HISTORY_FRAMES or stride < 1:
-        raise ValueError(f"window_frames must exceed {HISTORY_FRAMES} and stride must be >= 1")
+        raise DatasetError(f"window_frames must exceed {HISTORY_FRAMES} and stride must be >= 1")
     src = Path(src_dir)
     if not src.is_dir():
         raise DatasetError(f"{src}: no such folder")
-    files, missing = list_scenario_files(src)
+    check_complete(src)
+    files, missing = list_scenario_files(src, limits)
     result = ImportResult(refused=list(missing), files=len(files) + len(missing))
     seen: dict[str, str] = {}
     iterable = progress(files, len(files)) if progress is not None else files
     for path in iterable:
         try:
-            scenarios = _import_file(path, result, window, window_frames, stride, min_sdc_motion_m)
+            scenarios = _import_file(path, result, window, window_frames, stride, min_sdc_motion_m, limits)
         except AlignADVError as exc:
             result.refused.append((str(path), _one_line(exc, path)))
             continue
@@ -245,11 +302,12 @@ def import_scenarionet(
 
 
 def _import_file(
-    path: Path, result: ImportResult, window: bool, window_frames: int, stride: int, min_motion: float
-) -> list[Scenario]:
+    path: Path, result: ImportResult, window: bool, window_frames: int, stride: int, min_motion: float,
+    limits: ImportLimits,
+) -> list[Scenario]:  # fmt: skip
     if not window:
-        return [read_scenarionet_file(path)]
-    log = load_source_log(path)
+        return [read_scenarionet_file(path, limits)]
+    log = load_source_log(path, limits)
     scenarios, skipped = windowed_scenarios(
         log, path, window_frames=window_frames, stride=stride, min_sdc_motion_m=min_motion
     )

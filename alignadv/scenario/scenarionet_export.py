@@ -13,16 +13,20 @@ so our importer maps them back identically; `Scenario.metadata` travels under
 `metadata["alignadv_metadata"]`. Every scalar is a native Python type (MetaDrive's type check).
 
 `export_scenarionet` writes `sd_<id>.pkl` files (MetaDrive only accepts names starting with `sd_`
-or all digits) plus `dataset_summary.pkl` and `dataset_mapping.pkl`, with pickle protocol 4. This
-module never reads pickles; it writes only inside `out_dir`.
+or all digits) plus `dataset_summary.pkl`, `dataset_mapping.pkl` (pickle protocol 4) and
+`alignadv_export.json` (the files it wrote), atomically: everything is built in a hidden sibling
+folder and renamed into place (`folders.write_atomically`), so a killed export leaves no
+half-written folder, and the importer refuses an export whose listed files are missing. An existing
+folder is replaced only with `overwrite` and only when it is itself a complete export of ours
+(`ExportKind`). This module never reads pickles; it writes only inside `out_dir`.
 """
 
 from __future__ import annotations
 
 import json
-import os
+import logging
 import pickle
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +35,8 @@ from numpy.typing import NDArray
 
 from alignadv import __version__
 from alignadv.errors import DatasetError
-from alignadv.scenario.scenarionet import MAPPING_FILE, SUMMARY_FILE
+from alignadv.scenario import folders
+from alignadv.scenario.scenarionet import EXPORT_MARKER, MAPPING_FILE, SUMMARY_FILE
 from alignadv.scenario.scenarionet_log import ALIGNADV_METADATA_KEY
 from alignadv.scenario.scenarionet_map import KMH_TO_MS, MPH_TO_MS
 from alignadv.scenario.types import (
@@ -45,6 +50,7 @@ from alignadv.scenario.types import (
     Scenario,
 )
 
+_log = logging.getLogger(__name__)
 PICKLE_PROTOCOL = 4
 """The protocol of the published ScenarioNet files (readable by numpy >= 1.26.1 and numpy 2)."""
 
@@ -304,34 +310,82 @@ def _summary_entry(metadata: dict[str, Any]) -> Any:
 
 
 def _dump(obj: Any, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
+    with open(path, "wb") as fh:
         pickle.dump(obj, fh, protocol=PICKLE_PROTOCOL)
-    os.replace(tmp, path)
 
 
-def export_scenarionet(scenarios: Iterable[Scenario], out_dir: str | Path, *, overwrite: bool = False) -> list[Path]:
-    """Write `sd_<id>.pkl` per scenario plus dataset_summary.pkl / dataset_mapping.pkl into `out_dir`.
+EXPORT_FORMAT = "alignadv-scenarionet-export"
 
-    Raises DatasetError when `out_dir` holds files and `overwrite` is False, or on duplicate ids.
-    Returns the scenario files written.
+
+def _marker(folder: Path) -> list[str] | None:
+    """The scenario files an export marker lists, or None when it is missing or malformed."""
+    try:
+        doc = json.loads((folder / EXPORT_MARKER).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+        return None
+    files = doc.get("files") if isinstance(doc, dict) and doc.get("format") == EXPORT_FORMAT else None
+    return files if isinstance(files, list) and all(isinstance(f, str) for f in files) else None
+
+
+class ExportKind:
+    """`folders.FolderKind` of an export folder: replaceable when its marker is valid, every file
+    it lists is there, and it holds nothing else."""
+
+    label = "ScenarioNet export"
+    _FIXED = (SUMMARY_FILE, MAPPING_FILE, EXPORT_MARKER)
+
+    def replace_problem(self, folder: Path) -> str | None:
+        files = _marker(folder)
+        if files is None:
+            return f"it has no valid {EXPORT_MARKER} (not an AlignADV export)"
+        own = {*files, *self._FIXED}
+        missing = sorted(n for n in own if not (folder / n).is_file())
+        extra = sorted(p.name for p in folder.iterdir() if p.name not in own or not p.is_file())
+        if missing:
+            return f"it is an incomplete export ({missing[0]} is missing)"
+        if extra:
+            return f"it holds {len(extra)} item(s) the export did not write ({', '.join(extra[:3])})"
+        return None
+
+    def is_own_leftover(self, folder: Path) -> bool:
+        return all(
+            p.is_file() and (p.name in self._FIXED or (p.name.startswith("sd_") and p.suffix == ".pkl"))
+            for p in folder.iterdir()
+        )
+
+
+def export_scenarionet(
+    scenarios: Iterable[Scenario],
+    out_dir: str | Path,
+    *,
+    overwrite: bool = False,
+    sources: Sequence[Path | str] = (),
+    notice: Callable[[str], None] | None = None,
+) -> list[Path]:
+    """Write `sd_<id>.pkl` per scenario plus summary, mapping and marker as the folder `out_dir`, atomically.
+
+    Raises DatasetError when `out_dir` is not empty and `overwrite` is False, when it is not an
+    export of ours, when it is (or holds, or lies in) one of `sources`, or on duplicate ids; on any
+    error `out_dir` is left as it was. Returns the scenario files written (their final paths).
     """
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise DatasetError(f"{out} exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not overwrite:
-        raise DatasetError(f"{out} is not empty (pass --overwrite to write into it)")
-    out.mkdir(parents=True, exist_ok=True)
-    summary: dict[str, Any] = {}
-    written: list[Path] = []
-    for s in scenarios:
-        name = file_name(s.id)
-        if name in summary:
-            raise DatasetError(f"duplicate scenario id {s.id!r} in the export")
-        sd = scenario_to_scenarionet(s)
-        _dump(sd, out / name)
-        summary[name] = _summary_entry(sd["metadata"])
-        written.append(out / name)
-    _dump(summary, out / SUMMARY_FILE)
-    _dump(dict.fromkeys(summary, ""), out / MAPPING_FILE)
-    return written
+    for line in folders.clean_stale(out, ExportKind()):
+        (notice or _log.warning)(line)
+    folders.check_target(out, ExportKind(), overwrite=overwrite, sources=[Path(s) for s in sources])
+
+    def build(tmp: Path) -> list[str]:
+        summary: dict[str, Any] = {}
+        for s in scenarios:
+            name = file_name(s.id)
+            if name in summary:
+                raise DatasetError(f"duplicate scenario id {s.id!r} in the export")
+            sd = scenario_to_scenarionet(s)
+            _dump(sd, folders.inside(tmp, name))
+            summary[name] = _summary_entry(sd["metadata"])
+        _dump(summary, tmp / SUMMARY_FILE)
+        _dump(dict.fromkeys(summary, ""), tmp / MAPPING_FILE)
+        marker = {"format": EXPORT_FORMAT, "version": 1, "generator": f"alignadv {__version__}", "files": list(summary)}
+        (tmp / EXPORT_MARKER).write_text(json.dumps(marker, indent=1) + "\n")
+        return list(summary)
+
+    return [out / name for name in folders.write_atomically(out, build)]

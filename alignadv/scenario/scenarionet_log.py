@@ -12,6 +12,9 @@ rule is applied here: current_index = max(metadata.current_time_index or 0, 10).
 A `SourceLog` keeps the source's global frame and raw values at invalid frames (the route rule
 needs them); `scenarionet.py` cuts, re-centres and zeroes them into `Scenario`s. Errors are
 `ScenarioFormatError` naming the file; this module must never execute code from a file or write.
+Every value from the file is read through the bounded helpers of `limits.py`, and every count that
+sizes an allocation (tracks, frames before and after resampling) is checked against `ImportLimits`
+first (`LimitExceededError`).
 """
 
 from __future__ import annotations
@@ -27,6 +30,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from alignadv.errors import AlignADVError, ScenarioFormatError
+from alignadv.scenario.limits import (
+    DEFAULT_LIMITS,
+    ImportLimits,
+    as_int,
+    check_alloc,
+    check_count,
+    numeric_array,
+    text,
+)
 from alignadv.scenario.resample import resample_to_10hz
 from alignadv.scenario.scenarionet_map import SourceMap, as_points, parse_map, quantize
 from alignadv.scenario.types import (
@@ -107,14 +119,13 @@ class SourceLog:
 # tracks
 
 
-def _frames(state: Mapping[str, Any], key: str, frames: int, cols: int, path: str, tid: str) -> NDArray[np.float64]:
+def _frames(
+    state: Mapping[str, Any], key: str, frames: int, cols: int, path: str, tid: str, limits: ImportLimits
+) -> NDArray[np.float64]:
     """state[key] as float64[T, cols] (accepts (T,), (T, 1) and (T, >=cols))."""
-    try:
-        arr = np.asarray(state[key], dtype=np.float64)
-    except KeyError:
-        raise ScenarioFormatError(path, f"track {tid}: state has no '{key}'") from None
-    except (TypeError, ValueError) as exc:
-        raise ScenarioFormatError(path, f"track {tid}: state '{key}' is not numeric ({exc})") from exc
+    if key not in state:
+        raise ScenarioFormatError(path, f"track {tid}: state has no '{key}'")
+    arr = numeric_array(state[key], np.float64, f"track {tid}: state '{key}'", path, limits)
     arr = arr.reshape(arr.shape[0], -1) if arr.ndim >= 1 else arr.reshape(1, 1)
     if arr.shape[0] != frames or arr.shape[1] < cols:
         want = f"({frames}, {cols})"
@@ -122,12 +133,12 @@ def _frames(state: Mapping[str, Any], key: str, frames: int, cols: int, path: st
     return arr[:, :cols]
 
 
-def _box(state: Mapping[str, Any], frames: int, path: str, tid: str) -> NDArray[np.float64]:
+def _box(state: Mapping[str, Any], frames: int, path: str, tid: str, limits: ImportLimits) -> NDArray[np.float64]:
     """Per-frame (length, width, height), float64[T, 3]: `size` (layout C) or separate columns."""
     if "size" in state:
-        return _frames(state, "size", frames, 3, path, tid)
+        return _frames(state, "size", frames, 3, path, tid, limits)
     cols = [
-        _frames(state, k, frames, 1, path, tid)[:, 0] if k in state else np.zeros(frames)
+        _frames(state, k, frames, 1, path, tid, limits)[:, 0] if k in state else np.zeros(frames)
         for k in ("length", "width", "height")
     ]
     return np.stack(cols, axis=1)
@@ -150,27 +161,30 @@ def median_over_valid(box: NDArray[np.float64], valid: NDArray[np.bool_]) -> NDA
     return np.where(count[:, None] > 0, middle, 0.0)
 
 
-def _parse_tracks(tracks: Mapping[Any, Any], frames: int, path: str) -> dict[str, Any]:
+def _parse_tracks(tracks: Mapping[Any, Any], frames: int, path: str, limits: ImportLimits) -> dict[str, Any]:
     """All tracks as stacked arrays (see SourceLog); ids in insertion order."""
     if not isinstance(tracks, Mapping) or not tracks:
         raise ScenarioFormatError(path, "tracks is empty or not a dict")
+    check_count(path, "tracks", len(tracks), "max_agents", limits)
+    check_alloc(path, "track positions", (len(tracks), frames, 3), 8, limits)  # the largest stacked array
     ids, types, pos, head, vel, boxes, valid = [], [], [], [], [], [], []
     kinds: dict[str, str] = {}
     for key, track in tracks.items():
-        tid = str(key)
+        tid = text(key, "track id", path)
         state = track.get("state") if isinstance(track, Mapping) else None
         if not isinstance(state, Mapping):
             raise ScenarioFormatError(path, f"track {tid}: no state dict")
         ids.append(tid)
-        raw_type = str(track.get("type", ""))
+        raw_type = text(track.get("type", ""), f"track {tid}: type", path)
         types.append(TRACK_TYPES.get(raw_type, AgentType.OTHER))
         if raw_type in STATIC_OBJECT_KINDS:
             kinds[tid] = raw_type
-        valid.append(_frames(state, "valid", frames, 1, path, tid)[:, 0] != 0)
-        boxes.append(_box(state, frames, path, tid))
-        pos.append(_frames(state, "position", frames, 2, path, tid))
-        head.append(_frames(state, "heading", frames, 1, path, tid)[:, 0])
-        vel.append(_frames(state, "velocity", frames, 2, path, tid) if "velocity" in state else np.zeros((frames, 2)))
+        valid.append(_frames(state, "valid", frames, 1, path, tid, limits)[:, 0] != 0)
+        boxes.append(_box(state, frames, path, tid, limits))
+        pos.append(_frames(state, "position", frames, 2, path, tid, limits))
+        head.append(_frames(state, "heading", frames, 1, path, tid, limits)[:, 0])
+        has_velocity = "velocity" in state
+        vel.append(_frames(state, "velocity", frames, 2, path, tid, limits) if has_velocity else np.zeros((frames, 2)))
     mask = np.stack(valid)
     stacked = {"position": np.stack(pos), "heading": np.stack(head), "velocity": np.stack(vel)}
     for arr in stacked.values():  # garbage at invalid frames may be NaN: zero it
@@ -197,17 +211,20 @@ _MAX_LIGHT_CODE = int(max(LightState))
 
 def _light_codes(raw: Any, frames: int, path: str, lid: str) -> NDArray[np.int8]:
     """Per-frame light states (strings, None or Waymo int codes) as int8[T] LightState codes."""
+    if raw is not None and not isinstance(raw, list | tuple | np.ndarray):
+        raise ScenarioFormatError(path, f"traffic light {lid}: object_state is {type(raw).__name__}, not a list")
+    count = 0 if raw is None else len(raw)
+    if count != frames:
+        raise ScenarioFormatError(path, f"traffic light {lid}: {count} states for {frames} frames")
     values = list(raw) if raw is not None else []
-    if len(values) != frames:
-        raise ScenarioFormatError(path, f"traffic light {lid}: {len(values)} states for {frames} frames")
     try:
         codes = [
             v if isinstance(v, int) else LIGHT_STATE_CODES[v] if v is None or isinstance(v, str) else int(v)
             for v in values
         ]
     except KeyError as exc:
-        raise ScenarioFormatError(path, f"traffic light {lid}: unknown state {exc.args[0]!r}") from None
-    except (TypeError, ValueError) as exc:
+        raise ScenarioFormatError(path, f"traffic light {lid}: unknown state {str(exc.args[0])[:80]!r}") from None
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ScenarioFormatError(path, f"traffic light {lid}: state is not a code or name ({exc})") from exc
     out = np.asarray(codes, dtype=np.int64)
     if out.size and (out.min() < 0 or out.max() > _MAX_LIGHT_CODE):
@@ -215,35 +232,48 @@ def _light_codes(raw: Any, frames: int, path: str, lid: str) -> NDArray[np.int8]
     return out.astype(np.int8)
 
 
-def _light_lane_and_stop(light: Mapping[str, Any], frames: int, path: str, lid: str) -> tuple[str | None, Any]:
+def _light_lane_and_stop(
+    light: Mapping[str, Any], frames: int, path: str, lid: str, limits: ImportLimits
+) -> tuple[str | None, Any]:
     """(controlled lane id or None, stop point) for layout A (top level) or B/C (per frame)."""
     if "lane" in light:
         stop = light.get("stop_point")
-        return str(light["lane"]), stop if stop is not None else ()
+        return text(light["lane"], f"traffic light {lid}: lane", path), stop if stop is not None else ()
     state = light.get("state", {})
-    lanes = np.asarray(state.get("lane", np.zeros(frames)), dtype=np.int64).reshape(-1)
+    if not isinstance(state, Mapping):
+        raise ScenarioFormatError(path, f"traffic light {lid}: state is not a dict")
+    where = f"traffic light {lid}: state"
+    lanes = numeric_array(state.get("lane", np.zeros(frames)), np.int64, f"{where} lane", path, limits).reshape(-1)
     nonzero = lanes[lanes != 0]
     if not nonzero.size:
         return None, ()
     lane = Counter(nonzero.tolist()).most_common(1)[0][0]
-    stops = np.asarray(state.get("stop_point", np.zeros((frames, 3))), dtype=np.float64).reshape(len(lanes), -1)
+    raw_stops = state.get("stop_point", np.zeros((frames, 3)))
+    stops = numeric_array(raw_stops, np.float64, f"{where} stop_point", path, limits).reshape(len(lanes), -1)
     return str(lane), stops[int(np.argmax(lanes == lane))]
 
 
-def _parse_lights(states: Any, frames: int, lane_index: dict[str, int], path: str) -> dict[str, Any]:
+def _parse_lights(
+    states: Any, frames: int, lane_index: dict[str, int], path: str, limits: ImportLimits
+) -> dict[str, Any]:
+    if states is not None and not isinstance(states, Mapping):
+        raise ScenarioFormatError(path, f"dynamic_map_states is {type(states).__name__}, not a dict")
+    states = states or {}
+    check_alloc(path, "traffic-light states", (len(states), frames), 8, limits)
     ids, lanes, stops, codes = [], [], [], []
     missing = 0
-    for key, light in (states or {}).items():
-        lid = str(key)
+    for key, light in states.items():
+        lid = text(key, "traffic light id", path)
         if not isinstance(light, Mapping):
             raise ScenarioFormatError(path, f"traffic light {lid}: not a dict")
-        lane, stop = _light_lane_and_stop(light, frames, path, lid)
-        stop_xy = as_points(stop, f"traffic light {lid} stop_point", path)
+        lane, stop = _light_lane_and_stop(light, frames, path, lid, limits)
+        stop_xy = as_points(stop, f"traffic light {lid} stop_point", path, limits)
         ids.append(lid)
         lanes.append(lane_index.get(lane, -1) if lane is not None else -1)
         missing += lanes[-1] < 0
         stops.append(stop_xy[0] if len(stop_xy) else np.zeros(2))
-        codes.append(_light_codes(light.get("state", {}).get("object_state"), frames, path, lid))
+        state = light.get("state", {})
+        codes.append(_light_codes(state.get("object_state") if isinstance(state, Mapping) else None, frames, path, lid))
     return {
         "light_ids": tuple(ids),
         "light_lane": np.asarray(lanes, dtype=np.int32),
@@ -257,25 +287,35 @@ def _parse_lights(states: Any, frames: int, lane_index: dict[str, int], path: st
 # whole file
 
 
-def _length(raw: Mapping[str, Any], path: str) -> int:
-    try:
-        frames = int(raw["length"])
-    except (KeyError, TypeError, ValueError):
-        raise ScenarioFormatError(path, "missing or non-integer 'length'") from None
+def _length(raw: Mapping[str, Any], path: str, limits: ImportLimits) -> int:
+    frames = as_int(raw["length"], "length", path)
     if frames < 1:
         raise ScenarioFormatError(path, f"length {frames} < 1")
+    check_count(path, "length (frames)", frames, "max_frames", limits)
     return frames
 
 
-def _timestamps(metadata: Mapping[str, Any], frames: int, path: str) -> NDArray[np.float64]:
-    """metadata.ts (float[T], seconds) or, without it, multiples of `sample_rate` (a step in seconds) or DT."""
+def _timestamps(metadata: Mapping[str, Any], frames: int, path: str, limits: ImportLimits) -> NDArray[np.float64]:
+    """metadata.ts (float[T], seconds) or, without it, multiples of `sample_rate` (a step in seconds) or DT.
+
+    The number of 10 Hz frames the times span is checked against `max_frames` before any resampling.
+    """
     if metadata.get("ts") is not None:
-        ts = np.asarray(metadata["ts"], dtype=np.float64).reshape(-1)
+        ts = numeric_array(metadata["ts"], np.float64, "metadata.ts", path, limits).reshape(-1)
         if len(ts) != frames:
             raise ScenarioFormatError(path, f"metadata.ts has {len(ts)} entries for {frames} frames")
-        return ts
-    step = float(metadata.get("sample_rate") or DT)
-    return step * np.arange(frames, dtype=np.float64)
+    else:
+        step = metadata.get("sample_rate") or DT
+        if isinstance(step, bool) or not isinstance(step, int | float | np.number) or not 0 < float(step) < 1e6:
+            raise ScenarioFormatError(path, f"metadata.sample_rate {str(step)[:40]!r} is not a step in (0, 1e6) s")
+        ts = float(step) * np.arange(frames, dtype=np.float64)
+    if not np.all(np.isfinite(ts)):
+        raise ScenarioFormatError(path, "metadata.ts has non-finite times")
+    if len(ts) > 1 and np.any(np.diff(ts) <= 0):
+        raise ScenarioFormatError(path, "metadata.ts is not strictly increasing")
+    span = float(ts[-1] - ts[0]) if len(ts) else 0.0
+    check_count(path, "frames at 10 Hz", int(span / DT) + 1, "max_frames", limits)
+    return ts
 
 
 def _layout(tracks: Mapping[Any, Any], source: str) -> str:
@@ -283,37 +323,54 @@ def _layout(tracks: Mapping[Any, Any], source: str) -> str:
     state = next(iter(tracks.values()))["state"]
     if "size" in state:
         return "C"
-    if source != "nuscenes" and np.ndim(state.get("length", ())) == 2:
+    if source != "nuscenes" and getattr(state.get("length"), "ndim", 0) == 2:
         return "B"
     return "A"
+
+
+MAX_METADATA_ENTRIES = 1000
+"""Entries of an exported scenario's own metadata (`alignadv_metadata`) taken from a file."""
 
 
 def _describe(raw: Mapping[str, Any], path: str, source: str, layout: str, extra: dict[str, Any]) -> dict[str, str]:
     """Scenario.metadata (str -> str); a file our exporter wrote carries its scenario's own metadata."""
     metadata = raw["metadata"]
-    if isinstance(metadata.get(ALIGNADV_METADATA_KEY), Mapping):
-        return {str(k): str(v) for k, v in metadata[ALIGNADV_METADATA_KEY].items()}
-    out = {"dataset": source, "version": str(raw.get("version", "")), "source_file": Path(path).name, "layout": layout}
+    own = metadata.get(ALIGNADV_METADATA_KEY)
+    if isinstance(own, Mapping):
+        if len(own) > MAX_METADATA_ENTRIES:
+            too_many = f"{ALIGNADV_METADATA_KEY} has {len(own):,} entries (> {MAX_METADATA_ENTRIES})"
+            raise ScenarioFormatError(path, too_many)
+        keys = [text(k, "metadata key", path) for k in own]
+        return {k: text(v, f"metadata {k[:40]}", path) for k, v in zip(keys, own.values(), strict=True)}
+    version = text(raw.get("version", ""), "version", path)
+    out = {"dataset": source, "version": version, "source_file": Path(path).name, "layout": layout}
     for key, name in (("source_file", "original_source_file"), ("map", "map"), ("date", "date")):
         if metadata.get(key) is not None:
-            out[name] = str(metadata[key])
+            out[name] = text(metadata[key], f"metadata.{key}", path)
     for key in ("coordinate", "scenario_token", "scenario_id"):
         if metadata.get(key) is not None:
-            out[key] = str(metadata[key])
+            out[key] = text(metadata[key], f"metadata.{key}", path)
     out.update({k: str(v) for k, v in extra.items()})
     return out
 
 
-def _sdc_and_interest(metadata: Mapping[str, Any], ids: tuple[str, ...], path: str) -> tuple[int, tuple[int, ...]]:
-    sdc_id = str(metadata.get("sdc_id", ""))
+def _sdc_and_interest(
+    metadata: Mapping[str, Any], ids: tuple[str, ...], path: str, limits: ImportLimits
+) -> tuple[int, tuple[int, ...]]:
+    sdc_id = text(metadata.get("sdc_id", ""), "metadata.sdc_id", path)
     if sdc_id not in ids:
-        raise ScenarioFormatError(path, f"metadata.sdc_id {sdc_id!r} is not a track id")
+        raise ScenarioFormatError(path, f"metadata.sdc_id {sdc_id[:80]!r} is not a track id")
     position = {tid: i for i, tid in enumerate(ids)}
-    interest = tuple(position[str(t)] for t in (metadata.get("objects_of_interest") or ()) if str(t) in position)
-    return position[sdc_id], interest
+    listed = metadata.get("objects_of_interest") or ()
+    if not isinstance(listed, list | tuple | set | np.ndarray):
+        raise ScenarioFormatError(path, f"metadata.objects_of_interest is {type(listed).__name__}, not a list")
+    check_count(path, "objects_of_interest", len(listed), "max_agents", limits)
+    names = [text(t, "metadata.objects_of_interest", path) for t in listed]
+    return position[sdc_id], tuple(position[t] for t in names if t in position)
 
 
 def _to_10hz(arrays: dict[str, Any], lights: dict[str, Any], ts: NDArray[np.float64], source_current: int) -> int:
+    # (`_timestamps` has checked the 10 Hz frame count against max_frames)
     """Resample `arrays`/`lights` in place when the step is not DT; returns current_index on the new grid."""
     step = float(np.median(np.diff(ts))) if len(ts) > 1 else DT
     if abs(step - DT) <= RESAMPLE_TOLERANCE_S:
@@ -328,27 +385,26 @@ def _to_10hz(arrays: dict[str, Any], lights: dict[str, Any], ts: NDArray[np.floa
     return round(float(t_current - ts[0]) / DT)
 
 
-def parse_source_log(raw: Mapping[str, Any], path: str) -> SourceLog:
+def parse_source_log(raw: Mapping[str, Any], path: str, limits: ImportLimits = DEFAULT_LIMITS) -> SourceLog:
     """Normalise one loaded ScenarioNet dict (see FORMAT.md) into a `SourceLog`."""
     missing = {"id", "length", "tracks", "map_features", "metadata"} - set(raw)
     if missing:
         raise ScenarioFormatError(path, f"missing top-level keys {sorted(missing)}")
-    metadata, frames = raw["metadata"], _length(raw, path)
+    metadata, frames = raw["metadata"], _length(raw, path, limits)
     if not isinstance(metadata, Mapping):
         raise ScenarioFormatError(path, "metadata is not a dict")
-    source = str(metadata.get("dataset") or "unknown")
-    arrays = _parse_tracks(raw["tracks"], frames, path)
-    road = parse_map(raw["map_features"], path)
-    lights = _parse_lights(raw.get("dynamic_map_states"), frames, road.lane_index(), path)
-    ts = _timestamps(metadata, frames, path)
-    if len(ts) > 1 and np.any(np.diff(ts) <= 0):
-        raise ScenarioFormatError(path, "metadata.ts is not strictly increasing")
-    source_current = int(metadata.get("current_time_index") or 0)
+    source = text(metadata.get("dataset") or "unknown", "metadata.dataset", path)
+    scenario_id = text(raw["id"], "id", path)
+    ts = _timestamps(metadata, frames, path, limits)
+    arrays = _parse_tracks(raw["tracks"], frames, path, limits)
+    road = parse_map(raw["map_features"], path, limits)
+    lights = _parse_lights(raw.get("dynamic_map_states"), frames, road.lane_index(), path, limits)
+    source_current = as_int(metadata.get("current_time_index") or 0, "metadata.current_time_index", path)
     current = max(_to_10hz(arrays, lights, ts, source_current), HISTORY_FRAMES)
     if current >= arrays["valid"].shape[1]:
         have = arrays["valid"].shape[1]
         raise ScenarioFormatError(path, f"{have} frames at 10 Hz: need more than {HISTORY_FRAMES} (1 s of history)")
-    sdc, interest = _sdc_and_interest(metadata, arrays["ids"], path)
+    sdc, interest = _sdc_and_interest(metadata, arrays["ids"], path, limits)
     if arrays["size"][sdc, 0] < arrays["size"][sdc, 1]:  # nuScenes ego box is stored as width x length
         arrays["size"][sdc, :2] = arrays["size"][sdc, 1::-1].copy()
     kinds = arrays.pop("object_kinds")
@@ -363,7 +419,7 @@ def parse_source_log(raw: Mapping[str, Any], path: str) -> SourceLog:
     if "resampled_from_dt_s" in arrays:
         extra["resampled_from_dt_s"] = arrays.pop("resampled_from_dt_s")
     return SourceLog(
-        scenario_id=str(raw["id"]),
+        scenario_id=scenario_id,
         source=source,
         sdc_index=sdc,
         objects_of_interest=interest,
@@ -375,12 +431,17 @@ def parse_source_log(raw: Mapping[str, Any], path: str) -> SourceLog:
     )
 
 
-def load_source_log(path: str | Path) -> SourceLog:
+def load_source_log(path: str | Path, limits: ImportLimits = DEFAULT_LIMITS) -> SourceLog:
     """Restricted-unpickle `path` and normalise it; raises only project errors (naming the file)."""
-    raw = restricted_load(path)
+    return parse_source_dict(restricted_load(path, limits), str(path), limits)
+
+
+def parse_source_dict(raw: Mapping[str, Any], path: str, limits: ImportLimits = DEFAULT_LIMITS) -> SourceLog:
+    """`parse_source_log` turning any unexpected failure into a ScenarioFormatError naming `path`."""
     try:
-        return parse_source_log(raw, str(path))
+        return parse_source_log(raw, path, limits)
     except AlignADVError:
         raise
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-        raise ScenarioFormatError(str(path), f"unexpected layout ({type(exc).__name__}: {exc})") from exc
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError, RecursionError) as exc:
+        message = " ".join(str(exc).split())[:300]
+        raise ScenarioFormatError(path, f"unexpected layout ({type(exc).__name__}: {message})") from exc

@@ -7,7 +7,10 @@ speed bumps and driveways (`polygon` in A, `polyline` in B/C), stop signs; polyl
 lists (nuScenes scene-0061) are converted. Lane references (`exit_lanes`, neighbours) are ints while
 feature keys are strings, so they are looked up with `str(x)`; references to lanes that are not in
 the map are dropped and counted. Coordinates stay in the source's global frame (float64) until
-`SourceMap.to_road_map(origin)` re-centres them. This module must never open files.
+`SourceMap.to_road_map(origin)` re-centres them. Values from the file are converted with the
+bounded helpers of `limits.py`; the points of all families together are counted against
+`ImportLimits.max_map_points` as they are read, before anything is packed; a map without a single
+lane is refused (nothing could drive on it). This module must never open files.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from alignadv.errors import ScenarioFormatError
+from alignadv.scenario.limits import DEFAULT_LIMITS, ImportLimits, check_count, numeric_array, text
 from alignadv.scenario.types import AreaType, LaneType, Polylines, RoadEdgeType, RoadLineType, RoadMap
 
 MPH_TO_MS: float = 0.44704
@@ -50,23 +54,20 @@ AREA_TYPES: dict[str, AreaType] = {
 STOP_SIGN = "STOP_SIGN"
 
 
-def as_points(value: Any, where: str, path: str) -> NDArray[np.float64]:
+def as_points(value: Any, where: str, path: str, limits: ImportLimits = DEFAULT_LIMITS) -> NDArray[np.float64]:
     """A polyline/polygon (ndarray or nested lists/tuples, (P, >=2)) as float64[P, 2] (x, y only).
 
     The points are finite and rounded to float32 (`quantize`).
     """
-    xy = _raw_points(value, where, path)
+    xy = _raw_points(value, where, path, limits)
     if not np.all(np.isfinite(xy)):
         raise ScenarioFormatError(path, f"{where}: non-finite coordinates")
     return quantize(xy)
 
 
-def _raw_points(value: Any, where: str, path: str) -> NDArray[np.float64]:
+def _raw_points(value: Any, where: str, path: str, limits: ImportLimits) -> NDArray[np.float64]:
     """`as_points` without the finiteness check and rounding (done once per family by `_Family.pack`)."""
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ScenarioFormatError(path, f"{where}: not a numeric point list ({exc})") from exc
+    arr = numeric_array(value, np.float64, where, path, limits)
     if arr.size == 0:
         return np.zeros((0, 2))
     if arr.ndim == 1 and arr.size in (2, 3):
@@ -143,11 +144,11 @@ class SourceMap:
         )
 
 
-def lane_width_m(feature: Mapping[str, Any]) -> float:
+def lane_width_m(feature: Mapping[str, Any], path: str = "<map>", limits: ImportLimits = DEFAULT_LIMITS) -> float:
     """Full lane width in metres: mean over points of (left + right) Waymo `width` columns, else 0."""
     if "width" not in feature or feature["width"] is None:
         return 0.0
-    width = np.asarray(feature["width"], dtype=np.float64)
+    width = numeric_array(feature["width"], np.float64, "lane width", path, limits)
     if width.size == 0:
         return 0.0
     full = width.sum(axis=1) if width.ndim == 2 else width.reshape(-1)
@@ -159,14 +160,25 @@ def speed_limit_ms(feature: Mapping[str, Any]) -> float:
     """Lane speed limit in m/s from `speed_limit_kmh` (preferred) or `speed_limit_mph`, else 0."""
     for key, scale in (("speed_limit_kmh", KMH_TO_MS), ("speed_limit_mph", MPH_TO_MS)):
         value = feature.get(key)
-        if value is not None:
-            speed = float(value) * scale
+        if isinstance(value, int | float | np.number) and not isinstance(value, bool):
+            speed = float(np.clip(value, 0.0, 1e6)) * scale
             return speed if np.isfinite(speed) and speed > 0 else 0.0
     return 0.0
 
 
-def _neighbor_id(entry: Any) -> str:
-    return str(entry["feature_id"]) if isinstance(entry, Mapping) else str(entry)
+def _neighbor_id(entry: Any, path: str) -> str:
+    return text(entry["feature_id"] if isinstance(entry, Mapping) else entry, "lane neighbour", path)
+
+
+def _refs(value: Any, where: str, path: str) -> list[Any] | tuple[Any, ...]:
+    """A list of lane references (None: none); the caller bounds the total count."""
+    if value is None:
+        return ()
+    if isinstance(value, np.ndarray):
+        value = value.tolist() if value.ndim == 1 and value.size <= 10_000 else value
+    if not isinstance(value, list | tuple):
+        raise ScenarioFormatError(path, f"{where}: expected a list of lane ids, got {type(value).__name__}")
+    return value
 
 
 def _edges(rows: list[tuple[int, ...]], cols: int) -> NDArray[np.int32]:
@@ -175,38 +187,63 @@ def _edges(rows: list[tuple[int, ...]], cols: int) -> NDArray[np.int32]:
 
 
 def _connectivity(
-    lane_features: list[Mapping[str, Any]], index: dict[str, int]
+    lane_features: list[Mapping[str, Any]], index: dict[str, int], path: str, limits: ImportLimits
 ) -> tuple[NDArray[np.int32], NDArray[np.int32], int]:
-    """(successors int32[E, 2], neighbours int32[G, 3], dropped reference count)."""
+    """(successors int32[E, 2], neighbours int32[G, 3], dropped reference count).
+
+    References are counted like map points (`max_map_points`) before they are read.
+    """
     successors: list[tuple[int, ...]] = []
     neighbors: list[tuple[int, ...]] = []
-    dropped = 0
+    dropped = refs = 0
     for i, feature in enumerate(lane_features):
-        for ref in feature.get("exit_lanes") or ():
-            j = index.get(str(ref))
+        exits = _refs(feature.get("exit_lanes"), "lane exit_lanes", path)
+        sides = [(side, _refs(feature.get(key), f"lane {key}", path))
+                 for side, key in ((0, "left_neighbor"), (1, "right_neighbor"))]  # fmt: skip
+        refs += len(exits) + sum(len(entries) for _, entries in sides)
+        check_count(path, "lane references", refs, "max_map_points", limits)
+        for ref in exits:
+            j = index.get(text(ref, "lane exit_lanes", path))
             dropped += j is None
             if j is not None:
                 successors.append((i, j))
-        for side, key in ((0, "left_neighbor"), (1, "right_neighbor")):
-            for entry in feature.get(key) or ():
-                j = index.get(_neighbor_id(entry))
+        for side, entries in sides:
+            for entry in entries:
+                j = index.get(_neighbor_id(entry, path))
                 dropped += j is None
                 if j is not None:
                     neighbors.append((i, j, side))
     return _edges(successors, 2), _edges(neighbors, 3), dropped
 
 
+class _PointCount:
+    """Points read so far over all families, checked against `max_map_points` after every feature."""
+
+    def __init__(self, path: str, limits: ImportLimits) -> None:
+        self.path, self.limits, self.total = path, limits, 0
+
+    def add(self, n: int) -> None:
+        self.total += n
+        check_count(self.path, "map points", self.total, "max_map_points", self.limits)
+
+
 class _Family:
     """Accumulates one polyline family (`what` names it in errors)."""
 
-    def __init__(self, what: str, path: str) -> None:
-        self.what, self.path = what, path
+    def __init__(self, what: str, path: str, count: _PointCount) -> None:
+        self.what, self.path, self.count = what, path, count
         self.lines: list[NDArray[np.float64]] = []
         self.ids: list[str] = []
         self.types: list[int] = []
 
-    def add(self, value: Any, fid: str, code: int) -> None:
-        self.lines.append(_raw_points(value, f"{self.what} {fid}", self.path))
+    def add(self, value: Any, fid: str, code: int, keep_empty: bool = True) -> None:
+        size = value.size if isinstance(value, np.ndarray) else 0
+        self.count.add(size // 2)  # an array's points are known before it is converted
+        points = _raw_points(value, f"{self.what} {fid}", self.path, self.count.limits)
+        self.count.add(len(points) - size // 2)
+        if not keep_empty and not len(points):
+            return
+        self.lines.append(points)
         self.ids.append(fid)
         self.types.append(code)
 
@@ -220,23 +257,26 @@ class _Family:
         return dataclasses.replace(packed, points=quantize(packed.points))
 
 
-def parse_map(features: Mapping[Any, Any], path: str) -> SourceMap:
+def parse_map(features: Mapping[Any, Any], path: str, limits: ImportLimits = DEFAULT_LIMITS) -> SourceMap:
     """Normalise ScenarioNet `map_features` (dict id -> feature dict) into a `SourceMap`."""
     if not isinstance(features, Mapping):
         raise ScenarioFormatError(path, "map_features is not a dict")
-    lanes, outlines = _Family("lane", path), _Family("lane polygon", path)
-    lines, edges, areas = _Family("road line", path), _Family("road edge", path), _Family("area", path)
+    count = _PointCount(path, limits)
+    lanes, outlines = _Family("lane", path, count), _Family("lane polygon", path, count)
+    lines, edges = _Family("road line", path, count), _Family("road edge", path, count)
+    areas = _Family("area", path, count)
     lane_features: list[Mapping[str, Any]] = []
     stops: list[NDArray[np.float64]] = []
     skipped = 0
     for key, feature in features.items():
-        fid = str(key)
-        kind = str(feature.get("type", "")) if isinstance(feature, Mapping) else ""
+        count.add(1)  # every feature counts as a point, so a million empty ones are bounded too
+        fid = text(key, "map feature id", path)
+        kind = text(feature.get("type", ""), f"map feature {fid} type", path) if isinstance(feature, Mapping) else ""
         if kind in LANE_TYPES:
             lanes.add(feature.get("polyline", ()), fid, LANE_TYPES[kind])
             lane_features.append(feature)
-            if feature.get("polygon") is not None and len(feature["polygon"]):
-                outlines.add(feature["polygon"], fid, LANE_TYPES[kind])
+            if feature.get("polygon") is not None:
+                outlines.add(feature["polygon"], fid, LANE_TYPES[kind], keep_empty=False)
         elif kind in ROAD_LINE_TYPES:
             lines.add(feature.get("polyline", ()), fid, ROAD_LINE_TYPES[kind])
         elif kind in ROAD_EDGE_TYPES:
@@ -245,15 +285,17 @@ def parse_map(features: Mapping[Any, Any], path: str) -> SourceMap:
             shape = feature.get("polygon") if feature.get("polygon") is not None else feature.get("polyline", ())
             areas.add(shape, fid, AREA_TYPES[kind])
         elif kind == STOP_SIGN:
-            stops.append(as_points(feature.get("position", ()), f"stop sign {fid}", path)[:1])
+            stops.append(as_points(feature.get("position", ()), f"stop sign {fid}", path, limits)[:1])
         else:
             skipped += 1
+    if not lane_features:
+        raise ScenarioFormatError(path, f"map_features has no lanes ({len(features)} feature(s)): nothing to drive on")
     packed_lanes = lanes.pack()
     index = {fid: i for i, fid in enumerate(packed_lanes.ids)}
-    successors, neighbors, dropped = _connectivity(lane_features, index)
+    successors, neighbors, dropped = _connectivity(lane_features, index, path, limits)
     return SourceMap(
         lanes=packed_lanes,
-        lane_width=np.asarray([lane_width_m(f) for f in lane_features], dtype=np.float32),
+        lane_width=np.asarray([lane_width_m(f, path, limits) for f in lane_features], dtype=np.float32),
         lane_speed_limit=np.asarray([speed_limit_ms(f) for f in lane_features], dtype=np.float32),
         lane_successors=successors,
         lane_neighbors=neighbors,

@@ -41,8 +41,8 @@ def source_dir(tmp_path: Path) -> Path:
     """Two exported synthetic scenarios (as a plain folder) plus a malicious pickle."""
     src = tmp_path / "src"
     export_scenarionet([make_scenario(scenario_id="cli-a"), make_scenario(scenario_id="cli-b", sdc_speed=6.0)], src)
-    (src / "dataset_summary.pkl").unlink()
-    (src / "dataset_mapping.pkl").unlink()
+    for name in ("dataset_summary.pkl", "dataset_mapping.pkl", "alignadv_export.json"):
+        (src / name).unlink()  # a plain folder of pickles
     (src / "sd_evil.pkl").write_bytes(pickle.dumps({"id": _Evil(tmp_path / "pwned")}, protocol=4))
     return src
 
@@ -134,6 +134,7 @@ def test_export_round_trips_through_import(
         "sd_cli-b.pkl",
         "dataset_summary.pkl",
         "dataset_mapping.pkl",
+        "alignadv_export.json",
     }
     assert (
         run_cli(monkeypatch, capsys, "data", "import", "--scenarionet", str(exported), "--out", str(again), "--json")[0]

@@ -231,7 +231,8 @@ def test_a_malicious_file_beside_an_export_is_refused_and_the_rest_import(tmp_pa
 
     out = tmp_path / "mixed"
     export_scenarionet([make_scenario(scenario_id="m0"), make_scenario(scenario_id="m1")], out)
-    (out / "dataset_summary.pkl").unlink()  # import as a plain folder of pickles
+    for name in ("dataset_summary.pkl", "dataset_mapping.pkl", "alignadv_export.json"):
+        (out / name).unlink()  # import as a plain folder of pickles
     (out / "sd_evil.pkl").write_bytes(pickle.dumps({"metadata": Evil()}, protocol=4))
     (out / "sd_corrupt.pkl").write_bytes((out / "sd_m0.pkl").read_bytes()[:-100])
     result = import_scenarionet(out)

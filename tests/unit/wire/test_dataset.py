@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from alignadv.errors import DatasetError
+from alignadv.errors import DatasetError, ScenarioValidationError
 from alignadv.scenario.dataset import load_dataset, load_scenario, read_manifest, write_dataset
 from alignadv.scenario.types import scenario_arrays_equal
 
@@ -52,7 +52,7 @@ def test_refuses_non_empty_target_without_overwrite(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("bad_id", ["../evil", "a b", "x/y", ".hidden"])
 def test_unsafe_ids_refused(tmp_path: Path, bad_id: str) -> None:
-    with pytest.raises(DatasetError, match="safe file name"):
+    with pytest.raises(ScenarioValidationError, match="not a safe id"):  # refused where the scenario is built
         write_dataset(tmp_path / "ds", [random_scenario(0, "ok").replace(id=bad_id)], name="x")
     assert not (tmp_path / "ds").exists()
 
