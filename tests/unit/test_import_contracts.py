@@ -40,6 +40,10 @@ def _lint(tree: Path) -> subprocess.CompletedProcess[str]:
     )
 
 
+def _n_contracts() -> int:
+    return len(_config()["tool"]["importlinter"]["contracts"])
+
+
 def _copy_project(tmp_path: Path) -> Path:
     tree = tmp_path / "tree"
     shutil.copytree(ROOT / "alignadv", tree / "alignadv", ignore=shutil.ignore_patterns("__pycache__"))
@@ -50,7 +54,7 @@ def _copy_project(tmp_path: Path) -> Path:
 def test_unmodified_copy_keeps_every_contract(tmp_path: Path) -> None:
     out = _lint(_copy_project(tmp_path))
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "Contracts: 5 kept, 0 broken." in out.stdout
+    assert f"Contracts: {_n_contracts()} kept, 0 broken." in out.stdout
 
 
 def test_planted_violations_break_each_contract_naming_the_line(tmp_path: Path) -> None:
@@ -59,7 +63,8 @@ def test_planted_violations_break_each_contract_naming_the_line(tmp_path: Path) 
     out = _lint(tree)
     text = out.stdout
     assert out.returncode == 1, text + out.stderr
-    assert "Contracts: 0 kept, 5 broken." in text
+    # a new contract needs a planted violation of its own here
+    assert f"Contracts: 0 kept, {_n_contracts()} broken." in text, text.split("Broken contracts")[0]
     for line in (
         "alignadv.scenario is not allowed to import alignadv.sim:",
         "- alignadv.scenario._planted -> alignadv.sim.core (l.7)",
