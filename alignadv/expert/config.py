@@ -9,7 +9,9 @@ This module holds data only and must never run a rollout.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+from alignadv.sim.config import SimConfig
 
 
 @dataclass(frozen=True)
@@ -102,3 +104,13 @@ class ExpertConfig:
     """s each acceleration is held before returning to the pace target."""
     search_offsets: tuple[float, ...] = (0.0, -1.75, 1.75)
     """m lateral offsets from the reference path (left −, right +, MetaDrive's sign): half a lane each way."""
+
+
+def verdict_sim(sim: SimConfig) -> SimConfig:
+    """The simulator settings of a solvability rollout: `sim` with every crash terminating the episode.
+
+    A collision decides the verdict (unsolvable) whatever follows, and with the contact response the ego's
+    motion after a vehicle contact depends on the world, which the ego-first `sim.decoupled` rollout cannot
+    see; ending at the first crash keeps that rollout exact and skips work that cannot change the verdict.
+    """
+    return replace(sim, crash_vehicle_done=True, crash_object_done=True, crash_human_done=True)

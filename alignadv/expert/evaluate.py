@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from alignadv.expert.config import ExpertConfig
+from alignadv.expert.config import ExpertConfig, verdict_sim
 from alignadv.expert.context import ExpertContext
 from alignadv.expert.rows import candidate_batch
 from alignadv.expert.rule import RuleExpert
@@ -82,11 +82,12 @@ def run_rule_expert(
     record_trace: bool = False,
     max_steps: int | None = None,
 ) -> SimState:
-    """Closed-loop rollout of π_expert on every batch row until done (or `max_steps`); the final SimState.
+    """Closed-loop rollout of π_expert on every batch row until done or crashed (`config.verdict_sim`) or
+    `max_steps`; the final SimState.
 
     The expert reads only the ego's own state, so the ego-first `sim.decoupled.rollout` runs it (the same
     final state as `sim.core.rollout`, tested)."""
-    sim_config = sim_config or SimConfig()
+    sim_config = verdict_sim(sim_config or SimConfig())
     expert = RuleExpert(batch, context, config, sim_config)
     state = reset(batch, sim_config, record_trace=record_trace)
     return decoupled.rollout(batch, expert, sim_config, state=state, max_steps=max_steps)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from alignadv.expert.config import ExpertConfig
+from alignadv.expert.config import ExpertConfig, verdict_sim
 from alignadv.expert.context import ExpertContext, route_points
 from alignadv.sim import decoupled
 from alignadv.sim.batch import ScenarioBatch
@@ -67,6 +67,7 @@ class PlanFollower:
 
 def search_runner(batch: ScenarioBatch, context: ExpertContext, config: ExpertConfig, sim: SimConfig) -> SimState:
     """Roll out every plan on every row; the final SimState of each row's best plan (module docstring)."""
+    sim = verdict_sim(sim)
     p = len(plan_library(config)[0])
     b = batch.size
     rows = np.repeat(np.arange(b), p)

@@ -245,13 +245,22 @@ class SimConfig:
     """"raycast": MetaDrive's Bullet raycast vehicle (`sim/vehicle.py`, fields in `raycast`); "kinematic": the
     kinematic bicycle of `vehicle` (no sideslip, no load transfer; the model before 2026-12-16)."""
     raycast: RaycastVehicle = field(default_factory=RaycastVehicle)
+    contact_response: bool = True
+    """The ego is blocked and pushed by a vehicle it hits (`sim/contact_response.py`), as MetaDrive's rigid bodies
+    are; False: it passes through (the behaviour before 2026-12-16). The crash counts either way."""
+    contact_other_mass: float = 1100.0
+    """kg, the mass the contact impulse assigns to the vehicle hit (MetaDrive's traffic vehicles: 800–1600 kg;
+    inf = the log is immovable)."""
+    contact_friction: float = 0.25
+    """Coulomb friction of a vehicle–vehicle contact (Bullet multiplies the bodies' frictions, 0.5 × 0.5)."""
     vehicle: VehicleLimits = field(default_factory=VehicleLimits)
     """Action mapping and the kinematic bicycle; also the expert's self-forecast and the controllers' inverse
     mapping (`dynamics.throttle_for_acceleration`, `steering_for_curvature`)."""
 
 
 def replay_config(config: SimConfig) -> SimConfig:
-    """`config` as ScenarioEnv runs a replayed ego: no overlap filter for log vehicles."""
+    """`config` as ScenarioEnv runs a replayed ego: no overlap filter for log vehicles, and no contact response
+    (ReplayEgoCarPolicy places the ego on its log every step, so nothing it touches can move it)."""
     from dataclasses import replace
 
-    return replace(config, filter_overlapping_car=False)
+    return replace(config, filter_overlapping_car=False, contact_response=False)

@@ -18,6 +18,10 @@ in two phases per chunk of W steps:
    terminating / truncating step; float sums accumulate in the same order) by `transition.fold_states`,
    the same rules `core.step` applies one step at a time.
 
+With the contact response on (`SimConfig.contact_response`), a vehicle contact must end the episode
+(`crash_vehicle_done`, as solvability rollouts set it): phase 2 applies the response at the contact
+step exactly as `core.step` does, and nothing after it is kept; otherwise `rollout` refuses to run.
+
 The final state equals `core.rollout`'s field for field (tested on the rule expert, the search
 expert's plans and random policies); a row that ends inside a chunk costs the rest of that chunk's
 phase 1, and rows done before a chunk are left out of its phase 2. With the compiled expert this is
@@ -35,6 +39,7 @@ from numpy.typing import NDArray
 
 from alignadv.sim.batch import AgentFrame, ScenarioBatch, agents_at
 from alignadv.sim.config import SimConfig
+from alignadv.sim.contact_response import respond
 from alignadv.sim.contacts import VEHICLE, Ego, in_spawn_box
 from alignadv.sim.core import Policy, moved_ego, offsets, outcome, reset
 from alignadv.sim.dynamics import EgoMotion, advance
@@ -56,6 +61,11 @@ def rollout(
 ) -> SimState:
     """Run every environment until done (or `max_steps`) under `policy`; the final SimState (module docstring)."""
     config = config or SimConfig()
+    if config.contact_response and not config.crash_vehicle_done:
+        raise ValueError(
+            "decoupled.rollout: with contact_response the ego's motion after a vehicle contact depends on the world, "
+            "which phase 1 cannot see; set crash_vehicle_done=True (the episode ends at the crash) or use core.rollout"
+        )
     state = state if state is not None else reset(batch, config)
     limit = int(batch.last_frame.max()) + 1 if max_steps is None else max_steps
     taken = 0
@@ -176,8 +186,23 @@ def _fold(
     d = offsets(frame, motion.xy)
     present = _presence(frame, state, ego, config, d, (t_prev.reshape(-1) + 1 <= last_w), w)
     long_prev = np.concatenate([state.route_long, loc.long[:-b]]) if w > 1 else state.route_long
-    o = outcome(batch, rows_w, t1, motion, frame, present, ego, d, loc, long_prev, config)
+    forced = None
+    if config.contact_response:  # as core.step; a row that hits a vehicle ends there (crash_vehicle_done)
+        motion, hit, slot = respond(frame, present, ego, motion, d, config)
+        if hit.any():
+            ego, d, forced = moved_ego(batch, rows_w, motion, config), offsets(frame, motion.xy), (hit, slot)
+            moved = localize(batch.route, motion.xy[hit], rows_w[hit])
+            loc = Localization(
+                *(_put(getattr(loc, f), hit, getattr(moved, f)) for f in Localization.__dataclass_fields__)
+            )
+    o = outcome(batch, rows_w, t1, motion, frame, present, ego, d, loc, long_prev, config, forced)
     return fold_states(state, o.values(), w)
+
+
+def _put(values: NDArray, mask: NDArray[np.bool_], part: NDArray) -> NDArray:
+    out = values.copy()
+    out[mask] = part
+    return out
 
 
 def _presence(

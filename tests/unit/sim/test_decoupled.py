@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from alignadv.expert.candidates import perturbed_candidates
-from alignadv.expert.config import ExpertConfig
+from alignadv.expert.config import ExpertConfig, verdict_sim
 from alignadv.expert.context import ExpertContext
 from alignadv.expert.rows import candidate_batch
 from alignadv.expert.rule import RuleExpert
@@ -52,7 +52,7 @@ class _Random:
 @pytest.mark.parametrize("chunk", [1, 5, 16, 200])
 def test_rule_expert_same_final_state(setup: tuple[ScenarioBatch, ExpertContext], chunk: int) -> None:
     batch, ctx = setup
-    sim = SimConfig()
+    sim = verdict_sim(SimConfig())
     want, _ = rollout(batch, RuleExpert(batch, ctx, sim_config=sim), sim, state=reset(batch, sim, record_trace=True))
     got = decoupled.rollout(
         batch, RuleExpert(batch, ctx, sim_config=sim), sim, state=reset(batch, sim, record_trace=True), chunk=chunk
@@ -64,7 +64,12 @@ def test_rule_expert_same_final_state(setup: tuple[ScenarioBatch, ExpertContext]
 def test_random_policy_and_config_variants(setup: tuple[ScenarioBatch, ExpertContext]) -> None:
     batch, _ = setup
     rows = np.tile(np.arange(batch.size), 2)  # every row twice: non-identity rows
-    for sim in (SimConfig(), replace(SimConfig(), crash_vehicle_done=True, success_done=False, out_of_road_done=False)):
+    variants = (
+        replace(SimConfig(), contact_response=False),
+        replace(SimConfig(), dynamics="kinematic", contact_response=False),
+        replace(SimConfig(), crash_vehicle_done=True, success_done=False, out_of_road_done=False),
+    )
+    for sim in variants:
         want, _ = rollout(batch, _Random(), sim, state=reset(batch, sim, rows=rows), max_steps=57)
         got = decoupled.rollout(batch, _Random(), sim, state=reset(batch, sim, rows=rows), max_steps=57, chunk=8)
         _assert_same(want, got)
@@ -72,10 +77,30 @@ def test_random_policy_and_config_variants(setup: tuple[ScenarioBatch, ExpertCon
 
 def test_search_plans_same_final_state(setup: tuple[ScenarioBatch, ExpertContext]) -> None:
     batch, ctx = setup
-    config, sim = ExpertConfig(), SimConfig()
+    config, sim = ExpertConfig(), verdict_sim(SimConfig())
     p = len(plan_library(config)[0])
     rows = np.repeat(np.arange(batch.size), p)
     plan = np.tile(np.arange(p), batch.size)
     want, _ = rollout(batch, PlanFollower(batch, ctx, plan, config, sim), sim, state=reset(batch, sim, rows=rows))
     got = decoupled.rollout(batch, PlanFollower(batch, ctx, plan, config, sim), sim, state=reset(batch, sim, rows=rows))
     _assert_same(want, got)
+
+
+def test_policies_see_only_ego_fields(setup: tuple[ScenarioBatch, ExpertContext]) -> None:
+    """The contract is checked: a policy that reads the world's verdicts mid-chunk fails with a clear error."""
+    batch, _ = setup
+    sim = verdict_sim(SimConfig())
+
+    def peeking(state: SimState) -> np.ndarray:
+        _ = state.present  # the agents' presence is stale inside a chunk
+        return np.zeros((len(state.row), 2), np.float32)
+
+    with pytest.raises(AttributeError, match=r"may read only the ego's own state.*'present'"):
+        decoupled.rollout(batch, peeking, sim, max_steps=3)
+
+
+def test_contact_response_needs_crash_termination(setup: tuple[ScenarioBatch, ExpertContext]) -> None:
+    """With the contact response on, what the ego does after a crash depends on the world: refused, not wrong."""
+    batch, _ = setup
+    with pytest.raises(ValueError, match="crash_vehicle_done=True"):
+        decoupled.rollout(batch, _Random(), SimConfig(), max_steps=3)
