@@ -11,6 +11,11 @@ import sys
 
 import typer
 
+try:  # typer >= 0.2x carries its own copy of click
+    from typer._click import exceptions as _cli_errors
+except ImportError:  # pragma: no cover - older typer on the real click
+    from click import exceptions as _cli_errors  # type: ignore[no-redef]
+
 from alignadv.cli import data as _data
 from alignadv.cli import expert as _expert
 from alignadv.cli import render as _render
@@ -30,14 +35,38 @@ _expert.register(app)
 _rl.register(app)
 
 
-def main() -> None:
-    """Console-script entry point: run the app, turning project errors into one line + exit code.
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
 
-    Typer/click handle usage errors themselves (exit 2 with a usage message); anything raised as an
-    `AlignADVError` is printed as a single `error: ...` line on stderr with the error's exit code.
+
+def main() -> None:
+    """Console-script entry point: run the app; every failure is one `error: ...` line on stderr.
+
+    Exit codes: 0 success; `EXIT_PARTIAL` (20) a directory import that skipped some files; 2 a
+    usage error (unknown option, bad value); an `AlignADVError`'s own `exit_code` (3-12, see
+    `alignadv.errors`); 1 an operating-system error (permission denied, disk full); 130 interrupted.
+    Nothing prints a traceback: a failure that is none of these is a bug and keeps its traceback.
     """
     try:
-        app()
-    except AlignADVError as exc:
-        typer.echo(f"error: {exc}", err=True)
+        code = app(standalone_mode=False)
+    except _cli_errors.NoArgsIsHelpError as exc:
+        typer.echo(exc.ctx.get_help() if exc.ctx else "", err=True)
+        sys.exit(2)
+    except _cli_errors.UsageError as exc:
+        hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx else ""
+        typer.echo(f"error: {_one_line(exc.format_message())}{hint}", err=True)
         sys.exit(exc.exit_code)
+    except _cli_errors.ClickException as exc:
+        typer.echo(f"error: {_one_line(exc.format_message())}", err=True)
+        sys.exit(exc.exit_code)
+    except AlignADVError as exc:
+        typer.echo(f"error: {_one_line(str(exc))}", err=True)
+        sys.exit(exc.exit_code)
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        typer.echo(f"error: {where}{_one_line(exc.strerror or str(exc))}", err=True)
+        sys.exit(1)
+    except (typer.Abort, KeyboardInterrupt):
+        typer.echo("error: interrupted", err=True)
+        sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)

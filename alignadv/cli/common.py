@@ -17,6 +17,14 @@ T = TypeVar("T")
 err_console = Console(stderr=True)
 """Human-facing output goes to stderr, so stdout stays clean for --json."""
 
+EXIT_PARTIAL = 20
+"""Exit code of a command that did its job but skipped some inputs (a directory import with refused files)."""
+
+
+def notice(line: str) -> None:
+    """One `note:` line on stderr (e.g. a stale temporary folder of a killed run that was cleaned)."""
+    err_console.print(f"note: {line}", highlight=False, markup=False, soft_wrap=True)
+
 
 def progress_enabled(json_output: bool = False) -> bool:
     """Progress bars only on an interactive terminal, never in CI or with --json."""

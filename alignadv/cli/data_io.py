@@ -1,12 +1,16 @@
 """`alignadv data import` / `alignadv data export`: real ScenarioNet logs in, ScenarioNet pickles out.
 
 `import --scenarionet DIR --out DATASET_DIR` reads a folder tree of ScenarioNet pickles (or a
-ScenarioNet dataset) with the restricted unpickler, writes an AlignADV dataset folder (the import
-report, refused files and skipped windows included, goes into its manifest) and prints one row per
-scenario on stderr, or exactly one JSON document on stdout with `--json`. `export --scenarionet
+ScenarioNet dataset) with the restricted unpickler, bounded by `ImportLimits` (`--limit
+NAME=VALUE` changes one), writes an AlignADV dataset folder (the import report, refused files and
+skipped windows included, goes into its manifest) and prints one row per scenario on stderr, or
+exactly one JSON document on stdout with `--json`; when some files were refused and others
+imported it ends with one `warning:` line and exit code `EXIT_PARTIAL` (20). `export --scenarionet
 --out DIR SOURCE` writes a dataset (or a single .pb / .pkl scenario) as MetaDrive-replayable
-ScenarioNet pickles. The commands only parse flags, call `alignadv.scenario` and print; a project
-error becomes one line and a non-zero exit code (`alignadv.cli.main`).
+ScenarioNet pickles. `--out` is checked before any work: it must not be (or contain, or lie in)
+the source, and `--overwrite` replaces only a folder of the same kind that we wrote. The commands
+only parse flags, call `alignadv.scenario` and print; a project error becomes one line and a
+non-zero exit code (`alignadv.cli.main`).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from alignadv.cli.common import err_console, print_json, track
+from alignadv.cli.common import EXIT_PARTIAL, err_console, notice, print_json, track
 from alignadv.errors import DatasetError
 from alignadv.scenario.types import AgentType, Scenario
 
@@ -75,38 +79,50 @@ def import_command(
     window: Annotated[
         bool, typer.Option("--window", help="Cut long logs into 91-frame windows (10 history + 1 + 80 future).")
     ] = False,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace a non-empty DATASET_DIR.")] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace DATASET_DIR if it is an AlignADV dataset.")
+    ] = False,
+    limit: Annotated[
+        list[str] | None,
+        typer.Option("--limit", metavar="NAME=VALUE", help="Change an import limit, e.g. max_agents=10000 (repeat)."),
+    ] = None,
     json_output: Annotated[bool, typer.Option("--json", help="Print exactly one JSON document.")] = False,
 ) -> None:
     """Import real ScenarioNet scenarios (restricted unpickler) into an AlignADV dataset."""
-    from alignadv.scenario.dataset import write_dataset
+    from alignadv.scenario.dataset import prepare_target, write_dataset
+    from alignadv.scenario.limits import DEFAULT_LIMITS
     from alignadv.scenario.scenarionet import import_scenarionet
+
+    limits = DEFAULT_LIMITS.with_overrides(limit or [])
+    prepare_target(out, overwrite=overwrite, sources=[scenarionet], notice=notice)
 
     def progress(files: list[Path], total: int) -> Iterator[Path]:
         return track(files, total, "importing", json_output)
 
-    result = import_scenarionet(scenarionet, window=window, progress=progress)
+    result = import_scenarionet(scenarionet, window=window, progress=progress, limits=limits)
     report = {"importer": "scenarionet", "source_dir": str(scenarionet), "window": window, **result.report()}
     if not result.scenarios:
         first = f"; first: {result.refused[0][0]}: {result.refused[0][1]}" if result.refused else ""
         counts = f"{result.files} scenario file(s), {len(result.refused)} refused"
         raise DatasetError(f"nothing importable in {scenarionet} ({counts}{first})")
-    manifest = write_dataset(out, result.scenarios, name=out.name, report=report, overwrite=overwrite)
+    manifest = write_dataset(
+        out, result.scenarios, name=out.name, report=report, overwrite=overwrite, sources=[scenarionet], notice=notice
+    )
     rows = [scenario_row(s) for s in result.scenarios]
     if json_output:
-        print_json(
-            {
-                "dataset": str(out),
-                "name": manifest.name,
-                "content_hash": manifest.content_hash,
-                "scenarios": rows,
-                **report,
-            }
+        doc = {"dataset": str(out), "name": manifest.name, "content_hash": manifest.content_hash, "scenarios": rows}
+        print_json(doc | report | {"partial": result.partial})
+    else:
+        _print_problems(report)
+        console = err_console if err_console.is_terminal else Console(stderr=True, width=160)
+        console.print(_rows_table(rows, f"imported {len(rows)} scenario(s) from {result.files} file(s) -> {out}"))
+    if result.partial:
+        typer.echo(
+            f"warning: partial import: {len(result.refused)} of {result.files} file(s) refused and skipped "
+            f"(listed in {out / 'manifest.json'}); exit code {EXIT_PARTIAL}",
+            err=True,
         )
-        return
-    _print_problems(report)
-    console = err_console if err_console.is_terminal else Console(stderr=True, width=160)
-    console.print(_rows_table(rows, f"imported {len(rows)} scenario(s) from {result.files} file(s) -> {out}"))
+        raise typer.Exit(EXIT_PARTIAL)
 
 
 def _load_source(source: Path, json_output: bool) -> tuple[Iterable[Scenario], int]:
@@ -123,7 +139,9 @@ def export_command(
     source: Annotated[Path, typer.Argument(metavar="SOURCE", help="A dataset folder, or one .pb / .pkl scenario.")],
     out: Annotated[Path, typer.Option("--out", metavar="DIR", help="Folder for the ScenarioNet pickles.")],
     scenarionet: Annotated[bool, typer.Option("--scenarionet", help="Write ScenarioNet pickles (MetaDrive).")] = False,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Write into a non-empty DIR.")] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace DIR if it is an export this project wrote.")
+    ] = False,
     json_output: Annotated[bool, typer.Option("--json", help="Print exactly one JSON document.")] = False,
 ) -> None:
     """Export scenarios as ScenarioNet pickles (sd_<id>.pkl + dataset_summary.pkl + dataset_mapping.pkl)."""
@@ -136,7 +154,7 @@ def export_command(
     if not source.exists():
         raise DatasetError(f"{source}: no such file or folder")
     scenarios, total = _load_source(source, json_output)
-    written = export_scenarionet(scenarios, out, overwrite=overwrite)
+    written = export_scenarionet(scenarios, out, overwrite=overwrite, sources=[source], notice=notice)
     if json_output:
         print_json(
             {"out": str(out), "format": "scenarionet", "files": [p.name for p in written], "count": len(written)}

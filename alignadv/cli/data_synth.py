@@ -7,7 +7,8 @@ data-quality totals, interaction statistics, wall time) in the manifest. `compar
 REAL_DIR` computes the realism features of both sets (`alignadv.scenario.realism`), writes
 realism.json / realism.md / realism_histograms.png (plus the data-quality rates of both sets) under
 `--out`, and prints the Wasserstein table. Commands only parse flags, call the core and print; with
-`--json` exactly one JSON document goes to stdout. Bad arguments exit non-zero with one line.
+`--json` exactly one JSON document goes to stdout. Bad arguments exit non-zero with one line, and
+`--out` is checked (`dataset.prepare_target`) before any synthesis starts.
 """
 
 from __future__ import annotations
@@ -20,8 +21,11 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
-from alignadv.cli.common import err_console, print_json, track
+from alignadv.cli.common import err_console, notice, print_json, track
 from alignadv.errors import DatasetError
+
+MAX_SCENARIOS = 1_000_000
+"""Upper bound of `--n` (≈ 20 GB of scenarios; the paper's set is 480)."""
 
 
 def parse_families(spec: str | None) -> dict[str, float] | None:
@@ -66,7 +70,7 @@ def _synth_report(
 
 def synth_command(
     out: Annotated[Path, typer.Option("--out", metavar="DATASET_DIR", help="Dataset folder to write.")],
-    n: Annotated[int, typer.Option("--n", min=1, help="Number of scenarios.")] = 480,
+    n: Annotated[int, typer.Option("--n", min=1, max=MAX_SCENARIOS, help="Number of scenarios.")] = 480,
     seed: Annotated[int, typer.Option("--seed", min=0, help="Master seed (same seed, same data).")] = 0,
     train: Annotated[int | None, typer.Option("--train", min=0, help="Training-split size.")] = None,
     test: Annotated[int | None, typer.Option("--test", min=0, help="Test-split size (default 98/480 of n).")] = None,
@@ -74,33 +78,40 @@ def synth_command(
     families: Annotated[
         str | None, typer.Option("--families", help="Family weights, e.g. 'intersection=2,straight=1'.")
     ] = None,
-    workers: Annotated[int, typer.Option("--workers", min=1, help="Processes (default: up to 2).")] = min(
+    workers: Annotated[int, typer.Option("--workers", min=1, max=256, help="Processes (default: up to 2).")] = min(
         2, os.cpu_count() or 1
     ),
     name: Annotated[str | None, typer.Option("--name", help="Dataset name (default: folder name).")] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace a non-empty DATASET_DIR.")] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace DATASET_DIR if it is an AlignADV dataset.")
+    ] = False,
     json_output: Annotated[bool, typer.Option("--json", help="Print exactly one JSON document.")] = False,
 ) -> None:
     """Synthesise the procedural naturalistic data set (deterministic by seed) with train/test splits."""
-    from alignadv.scenario.dataset import write_dataset
+    from alignadv.scenario.dataset import prepare_target, write_dataset
     from alignadv.scenario.synth.config import SynthConfig
     from alignadv.scenario.synth.generate import family_schedule, iter_synthesize, scenario_id
     from alignadv.scenario.synth.splits import split_sizes, stratified_split
 
+    prepare_target(out, overwrite=overwrite, notice=notice)  # before any work: a bad --out fails at once
     weights = parse_families(families)
     cfg = SynthConfig(n=n, seed=seed) if weights is None else SynthConfig(n=n, seed=seed, family_weights=weights)
     _, n_test = split_sizes(n, train, test, test_fraction)
     schedule = family_schedule(n, dict(cfg.family_weights), seed)
     ids = [scenario_id(seed, i, f) for i, f in enumerate(schedule)]
     splits = stratified_split(ids, schedule, n_test, seed)
-    if out.exists() and any(out.iterdir()) and not overwrite:
-        raise DatasetError(f"{out} exists and is not empty (use --overwrite)")
     started = time.perf_counter()
     rows = list(track(iter_synthesize(cfg, workers), n, "synthesising", json_output))
     seconds = time.perf_counter() - started
     report = _synth_report(rows, cfg, seconds, workers, splits)
     manifest = write_dataset(
-        out, [r.scenario for r in rows], name=name or out.name, report=report, splits=splits, overwrite=overwrite
+        out,
+        [r.scenario for r in rows],
+        name=name or out.name,
+        report=report,
+        splits=splits,
+        overwrite=overwrite,
+        notice=notice,
     )
     doc = {"dataset": str(out), "name": manifest.name, "content_hash": manifest.content_hash, **report}
     if json_output:

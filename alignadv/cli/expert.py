@@ -107,6 +107,7 @@ def _gifs(scenarios: list[Scenario], out: Path, limit: int) -> list[str]:
     from alignadv.expert.config import ExpertConfig
     from alignadv.expert.context import ExpertContext
     from alignadv.expert.rule import RuleExpert
+    from alignadv.scenario.folders import inside
     from alignadv.sim.batch import ScenarioBatch
     from alignadv.sim.render_rollout import record_rollout, render_rollout_gif
 
@@ -114,7 +115,7 @@ def _gifs(scenarios: list[Scenario], out: Path, limit: int) -> list[str]:
     for s in scenarios[:limit]:
         batch = ScenarioBatch.from_scenarios([s])  # the same batch record_rollout builds
         expert = RuleExpert(batch, ExpertContext.build(batch, [s], ExpertConfig()))
-        path = render_rollout_gif(record_rollout(s, expert), out / f"{s.id.replace('/', '_')}.expert.gif")
+        path = render_rollout_gif(record_rollout(s, expert), inside(out, f"{s.id}.expert.gif"))
         paths.append(str(path))
     return paths
 

@@ -2,8 +2,10 @@
 
 SCENARIO is a `.pb` scenario file, a ScenarioNet `.pkl` (restricted unpickler) or a dataset folder
 (with `--id`, else its first scenario), loaded through `alignadv.scenario.dataset.load_scenario`.
-Output goes to `--out` (default `<runs_dir>/render`) as `<id>.png` and, with `--gif`, `<id>.gif`.
-The written paths are printed one per line, or as one JSON document with `--json`.
+Output goes to `--out` (default `<runs_dir>/render`) as `<id>.png` and, with `--gif`, `<id>.gif`;
+ids are checked when the scenario is loaded and each output path is resolved and must stay inside
+`--out` (`folders.inside`). The written paths are printed one per line, or as one JSON document
+with `--json`.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ def render(
 ) -> None:
     """Render a scenario to PNG (and GIF with --gif); highlights the adversary candidate."""
     from alignadv.scenario.dataset import load_scenario
+    from alignadv.scenario.folders import inside
     from alignadv.scenario.render import render_gif, render_scenario
     from alignadv.scenario.stats import adversary_candidate
 
@@ -47,8 +50,9 @@ def render(
     s = load_scenario(scenario, scenario_id)
     out_dir = out if out is not None else default_out_dir()
     candidate = adversary_candidate(s)
-    png = render_scenario(s, out_dir / f"{s.id}.png", frame=frame, highlight=candidate)
-    gif_path = render_gif(s, out_dir / f"{s.id}.gif", highlight=candidate) if gif else None
+    png_out, gif_out = inside(out_dir, f"{s.id}.png"), inside(out_dir, f"{s.id}.gif")
+    png = render_scenario(s, png_out, frame=frame, highlight=candidate)
+    gif_path = render_gif(s, gif_out, highlight=candidate) if gif else None
     if json_output:
         print_json(
             {

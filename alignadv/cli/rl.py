@@ -22,7 +22,7 @@ import typer
 from rich.table import Table
 
 from alignadv.cli.common import err_console, print_json
-from alignadv.errors import DatasetError
+from alignadv.errors import DatasetError, PolicyBundleError
 from alignadv.settings import get_settings, resolve_path
 
 
@@ -43,9 +43,7 @@ def train(
     from alignadv.rl.job import JobConfig, run_job
     from alignadv.rl.tracking import default_tracking_uri
 
-    if not config.exists():
-        raise DatasetError(f"{config}: no such config file")
-    job = JobConfig.load(config, steps=steps, seed=seed, run_dir=run_dir)
+    job = JobConfig.load(config, steps=steps, seed=seed, run_dir=run_dir)  # validated before Ray starts
     settings = get_settings()
     uri = (
         tracking_uri
@@ -74,16 +72,17 @@ def evaluate(
 ) -> None:
     """Evaluate a TD3 policy on every scenario of a split (deterministic actions)."""
     from alignadv.rl.bundle import PolicyBundle
-    from alignadv.rl.env_adapter import EnvSpec
+    from alignadv.rl.config_schema import check_inputs, env_spec_from_meta
     from alignadv.rl.evaluate import evaluate_policy
 
     if not checkpoint.exists():
         raise DatasetError(f"{checkpoint}: no such bundle or checkpoint")
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp:  # a bundle is checked completely before Ray could start
         bundle = PolicyBundle.load(_bundle_dir(checkpoint, Path(tmp)))
-    spec = EnvSpec(**bundle.meta.get("env_spec", {})).with_split(split)
+    spec = env_spec_from_meta(bundle.meta, str(checkpoint)).with_split(split)
     if dataset_dir is not None:
         spec = dataclasses.replace(spec, dataset_dir=str(dataset_dir))
+    check_inputs(spec.dataset_dir, [split], f"{checkpoint}")
     gif_dir = out or resolve_path(get_settings().runs_dir) / "eval" / checkpoint.resolve().name
     report = evaluate_policy(bundle, spec.scenarios(), observation=spec.observation, gif=gif, gif_dir=gif_dir)
     if json_output:
@@ -96,6 +95,10 @@ def evaluate(
         typer.echo(path)
 
 
+RLLIB_CHECKPOINT_FILES = ("class_and_ctor_args.pkl", "rllib_checkpoint.json")
+"""Files one of which every RLlib algorithm checkpoint folder holds (new and old API)."""
+
+
 def _bundle_dir(path: Path, tmp: Path) -> Path:
     """The bundle folder behind PATH: itself, its `bundle/`, or a TD3 checkpoint exported into `tmp`."""
     from alignadv.rl.bundle import BUNDLE_FILE
@@ -103,6 +106,12 @@ def _bundle_dir(path: Path, tmp: Path) -> Path:
     for candidate in (path, path / "bundle"):
         if (candidate / BUNDLE_FILE).exists():
             return candidate
+    if not any((path / name).is_file() for name in RLLIB_CHECKPOINT_FILES):
+        raise PolicyBundleError(
+            str(path),
+            f"neither a policy bundle ({BUNDLE_FILE}), a run dir (bundle/{BUNDLE_FILE}) nor an RLlib checkpoint "
+            f"({' or '.join(RLLIB_CHECKPOINT_FILES)})",
+        )
     from alignadv.rl.env_adapter import register_rllib_env
     from alignadv.rl.td3 import TD3
     from alignadv.rl.train import init_ray

@@ -9,7 +9,9 @@ A bundle is a folder with two files:
 
 `PolicyBundle.act` returns actions in the normalised space [-1, 1]^A the critics were trained on
 (`to_env_units` maps them to the env's bounds; for the driving env the two coincide).
-`PolicyBundle.q` gives both critics' Q(s, a) (paper §4.3.2 uses expert Q-values). No Ray imports.
+`PolicyBundle.q` gives both critics' Q(s, a) (paper §4.3.2 uses expert Q-values). `load` checks
+a bundle completely before building anything (`bundle_schema.py`: schema, sizes, weights file size,
+finite weights) and raises one-line `PolicyBundleError`s. No Ray imports.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 import torch
 
 from alignadv.errors import PolicyBundleError
+from alignadv.rl.bundle_schema import check_weights, finite_problem, read_bundle_doc
 from alignadv.rl.networks import DeterministicActor, QNetwork
 
 FORMAT_VERSION = 1
@@ -119,26 +122,43 @@ class PolicyBundle:
 
     @classmethod
     def load(cls, path: str | Path) -> PolicyBundle:
+        """Rebuild a bundle after checking it completely (`bundle_schema`): bundle.json's schema and
+        sizes, the weights file's size, the state dicts' keys and shapes, and finite weights.
+        Raises PolicyBundleError (one line naming the folder)."""
         folder = Path(path)
+        doc = read_bundle_doc(folder, BUNDLE_FILE)
+        arch = doc.architecture
+        check_weights(folder, WEIGHTS_FILE, arch)
         try:
-            doc = json.loads((folder / BUNDLE_FILE).read_text())
             weights = torch.load(folder / WEIGHTS_FILE, map_location="cpu", weights_only=True)
-        except (OSError, ValueError, RuntimeError) as exc:
-            raise PolicyBundleError(str(folder), f"cannot read bundle: {exc}") from exc
-        if doc.get("format_version") != FORMAT_VERSION:
-            raise PolicyBundleError(str(folder), f"unknown format_version {doc.get('format_version')}")
-        arch = doc["architecture"]
-        d, a = arch["obs_dim"], arch["act_dim"]
-        actor = DeterministicActor(d, a, arch["actor_hiddens"])
-        qf, qf_twin = QNetwork(d, a, arch["critic_hiddens"]), QNetwork(d, a, arch["critic_hiddens"])
+        except Exception as exc:  # torch raises many kinds for a corrupt or unsafe file; all mean "unusable"
+            message = " ".join(str(exc).split())[:200]
+            raise PolicyBundleError(
+                str(folder), f"cannot read {WEIGHTS_FILE} ({type(exc).__name__}: {message})"
+            ) from exc
+        if not isinstance(weights, dict) or set(weights) != set(NETWORKS):
+            have = sorted(map(str, weights)) if isinstance(weights, dict) else type(weights).__name__
+            raise PolicyBundleError(str(folder), f"{WEIGHTS_FILE} must hold {list(NETWORKS)}, holds {have}")
+        d, a = arch.obs_dim, arch.act_dim
+        actor = DeterministicActor(d, a, arch.actor_hiddens)
+        qf, qf_twin = QNetwork(d, a, arch.critic_hiddens), QNetwork(d, a, arch.critic_hiddens)
         for name, net in (("actor", actor), ("qf", qf), ("qf_twin", qf_twin)):
             try:
                 net.load_state_dict(weights[name])
-            except (KeyError, RuntimeError) as exc:
-                raise PolicyBundleError(str(folder), f"weights of {name!r} do not fit the architecture: {exc}") from exc
+            except (KeyError, RuntimeError, TypeError, AttributeError) as exc:
+                message = " ".join(str(exc).split())[:200]
+                raise PolicyBundleError(
+                    str(folder), f"weights of {name!r} do not fit the architecture: {message}"
+                ) from exc
             net.eval().requires_grad_(False)
-        obs_space, act_space = space_from_json(doc["observation_space"]), space_from_json(doc["action_space"])
-        return cls(actor, qf, qf_twin, obs_space, act_space, doc.get("meta", {}))
+        problem = finite_problem(
+            {name: net.state_dict() for name, net in (("actor", actor), ("qf", qf), ("qf_twin", qf_twin))}
+        )
+        if problem:
+            raise PolicyBundleError(str(folder), problem)
+        obs_space = space_from_json(doc.observation_space.model_dump())
+        act_space = space_from_json(doc.action_space.model_dump())
+        return cls(actor, qf, qf_twin, obs_space, act_space, dict(doc.meta))
 
     @property
     def obs_dim(self) -> int:

@@ -13,8 +13,9 @@ The story of `run_job` (CleanRL-style, top to bottom):
 
 `JobConfig.load(path)` reads a YAML or TOML file with sections `td3` (TD3Hyperparams fields),
 `env` (EnvSpec fields + `num_envs`, `eval_split`) and `job` (run/results dirs, checkpoint cadence,
-refill steps, MLflow); see `configs/td3_log_replay.yaml`. "Log replay": background agents replay
-their logs (no adversary), the paper's baseline training.
+refill steps, MLflow), validated strictly before Ray starts (`config_schema.py`: unknown sections or
+keys and wrong types are one-line `ConfigError`s); see `configs/td3_log_replay.yaml`.
+"Log replay": background agents replay their logs (no adversary), the paper's baseline training.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from alignadv.rl.config import TD3Hyperparams
+from alignadv.rl.config_schema import check_inputs, read_job_document, set_fields
 from alignadv.rl.curve import Curve
 from alignadv.rl.env_adapter import EnvSpec
 from alignadv.rl.evaluate import evaluate_policy
@@ -60,15 +62,18 @@ class JobConfig:
 
     @classmethod
     def load(cls, path: str | Path, **overrides: Any) -> JobConfig:
-        """Read a `.yaml`/`.yml` or `.toml` config; `overrides` ("steps", "seed", "run_dir") win."""
-        doc = _read(Path(path))
-        td3 = dict(doc.get("td3", {}))
+        """Read a `.yaml`/`.yml` or `.toml` config, validated strictly (`config_schema`) and checked
+        against the dataset it names, before anything starts; `overrides` ("steps", "seed", "run_dir")
+        win. Raises ConfigError with one line naming the file and the key."""
+        doc = read_job_document(path)
+        td3 = set_fields(doc.td3)
         for key in TUPLE_FIELDS:
             if key in td3:
                 td3[key] = tuple(td3[key])
-        env = dict(doc.get("env", {}))
+        env = set_fields(doc.env)
         top = {k: env.pop(k) for k in ("num_envs", "eval_split") if k in env}
-        job = cls(td3=TD3Hyperparams(**td3), env=EnvSpec(**env), **top, **doc.get("job", {}))
+        job = cls(td3=TD3Hyperparams(**td3), env=EnvSpec(**env), **top, **set_fields(doc.job))
+        check_inputs(job.env.dataset_dir, [job.env.split, job.eval_split], str(path))
         return job.with_overrides(**overrides)
 
     def with_overrides(
@@ -89,20 +94,6 @@ class JobConfig:
         out = dataclasses.asdict(self)
         out["td3"] = self.td3.to_dict()
         return out
-
-
-def _read(path: Path) -> dict[str, Any]:
-    text = path.read_text()
-    if path.suffix == ".toml":
-        import tomllib
-
-        return tomllib.loads(text)
-    import yaml
-
-    doc = yaml.safe_load(text) or {}
-    if not isinstance(doc, dict):
-        raise ValueError(f"{path}: expected a mapping at the top level")
-    return doc
 
 
 def build_config(job: JobConfig) -> Any:

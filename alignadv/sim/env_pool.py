@@ -10,9 +10,10 @@ process (`default_scenarios`). This module is part of the gymnasium adapter laye
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -92,6 +93,8 @@ class ScenarioPool:
         self.scenarios = tuple(scenarios)
         self.ids = tuple(s.id for s in self.scenarios)
         self._row = {sid: i for i, sid in enumerate(self.ids)}
+        self.row_index: Mapping[str, int] = MappingProxyType(self._row)
+        """Scenario id -> batch row (read-only; `sid in pool.row_index` is the membership test)."""
         self.sim_config = sim_config
         self.obs_config = obs_config
         self.batch = ScenarioBatch.from_scenarios(self.scenarios, cache=row_cache)

@@ -15,7 +15,12 @@ default; `set_sampler` swaps it at run time) or `reset(options={"scenario_ids": 
 Every step's info carries `reward_terms` (dict of the named reward components), `cost` and the
 step flags; when an episode ends, `episode_metrics` (`metrics.episode_metrics`: crash, out_of_road,
 success, route_completion, min_ttc, reward, cost, length, ...). Vector infos are arrays with
-gymnasium's `_key` masks. This module is the gymnasium adapter; the simulator never imports it.
+gymnasium's `_key` masks. Misuse is refused with errors that say what was expected
+(`env_checks.py`): actions of the wrong shape, type or non-finite, unknown reset options, a
+`reset_mask` that is not B booleans, and stepping an episode that has ended (`EpisodeEndedError`;
+the single env always, the vector env in DISABLED mode, where the caller must reset finished
+sub-environments; NEXT_STEP and SAME_STEP reset them as described above). This module is the
+gymnasium adapter; the simulator never imports it.
 """
 
 from __future__ import annotations
@@ -33,6 +38,14 @@ from numpy.typing import NDArray
 from alignadv.scenario.types import Scenario
 from alignadv.sim import core
 from alignadv.sim.config import SimConfig
+from alignadv.sim.env_checks import (
+    EpisodeEndedError,
+    check_actions,
+    check_ids,
+    check_mask,
+    check_options,
+    check_scenario_id,
+)
 from alignadv.sim.env_pool import ScenarioPool, resolve_observation, resolve_scenarios
 from alignadv.sim.metrics import episode_metrics
 from alignadv.sim.obs_config import ObservationConfig
@@ -120,6 +133,7 @@ class AlignADVScenarioEnv(_PoolEnvMixin, gym.Env[NDArray[np.float32], NDArray[np
         self.observation_space, self.action_space = _spaces(self.pool.obs_dim)
         self.render_mode = render_mode
         self._state: SimState | None = None
+        self._ended: str | None = None  # how the current episode ended, once it has
 
     @property
     def state(self) -> SimState | None:
@@ -127,18 +141,27 @@ class AlignADVScenarioEnv(_PoolEnvMixin, gym.Env[NDArray[np.float32], NDArray[np
         return self._state
 
     def reset(self, *, seed: int | None = None, options: Info | None = None) -> tuple[Obs, Info]:
+        """Start an episode; `options={"scenario_id": id}` picks its scenario (else the sampler does)."""
         super().reset(seed=seed)
+        opts = check_options(options, ("scenario_id",))
         if seed is not None and isinstance(self._sampler, FixedSampler):
             self._sampler.restart()
-        sid = (options or {}).get("scenario_id") or self._sampler.sample(1, self.np_random)[0]
+        if opts.get("scenario_id") is not None:
+            sid = check_scenario_id(opts["scenario_id"], self.pool.row_index)
+        else:
+            sid = self._sampler.sample(1, self.np_random)[0]
         self._state = core.reset(self.pool.batch, self.sim_config, rows=self.pool.row_of([sid]),
                                  record_trace=self.render_mode is not None)  # fmt: skip
+        self._ended = None
         return self._observe(self._state)[0], {"scenario_id": sid, "t": int(self._state.t[0])}
 
     def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """One 0.1 s step under `action` float32[2] = [steering, throttle_brake] in [-1, 1]."""
         if self._state is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        act = np.asarray(action, dtype=np.float32).reshape(1, 2)
+        if self._ended is not None:
+            raise EpisodeEndedError(f"the episode has ended ({self._ended}); call reset() before step()")
+        act = check_actions(action, (2,)).reshape(1, 2)
         self._state, info = core.step(self.pool.batch, self._state, act, self.sim_config)
         row = info.row(0)
         out = {k: row[k] for k in _STEP_FLAGS}
@@ -147,6 +170,7 @@ class AlignADVScenarioEnv(_PoolEnvMixin, gym.Env[NDArray[np.float32], NDArray[np
         terminated, truncated = bool(info.terminated[0]), bool(info.truncated[0])
         if terminated or truncated:
             out["episode_metrics"] = episode_metrics(self._state).records()[0]
+            self._ended = "terminated" if terminated else "truncated"
         return self._observe(self._state)[0], float(info.reward[0]), terminated, truncated, out
 
     def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
@@ -186,6 +210,7 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
         self.render_mode = render_mode
         self._state: SimState | None = None
         self._autoreset = np.zeros(num_envs, dtype=bool)
+        self._ended = np.zeros(num_envs, dtype=bool)  # DISABLED mode: ended and not yet reset
 
     @property
     def state(self) -> SimState | None:
@@ -193,25 +218,26 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
         return self._state
 
     def _draw(self, env_index: NDArray[np.int64], ids: Sequence[str] | None) -> NDArray[np.int32]:
-        chosen = list(ids) if ids is not None else self._sampler.sample(len(env_index), self.np_random, env_index)
-        if len(chosen) != len(env_index):
-            raise gym.error.Error(f"{len(chosen)} scenario ids for {len(env_index)} resetting sub-environments")
-        return self.pool.row_of(chosen)
+        if ids is not None:
+            return self.pool.row_of(check_ids(ids, len(env_index), self.pool.row_index))
+        return self.pool.row_of(self._sampler.sample(len(env_index), self.np_random, env_index))
 
     def reset(self, *, seed: int | list[int] | None = None, options: Info | None = None) -> tuple[Obs, Info]:
+        """Reset all sub-environments, or those of `options["reset_mask"]` (bool[B]), optionally into
+        `options["scenario_ids"]` (one id per sub-environment reset)."""
         super().reset(seed=seed)  # type: ignore[arg-type]
+        opts = check_options(options, ("reset_mask", "scenario_ids"))
         if seed is not None and isinstance(self._sampler, FixedSampler):
             self._sampler.restart()
-        options = options or {}
-        mask = options.get("reset_mask")
+        mask = None if opts.get("reset_mask") is None else check_mask(opts["reset_mask"], self.num_envs)
         if mask is None or self._state is None:
             mask = np.ones(self.num_envs, dtype=bool)
-            rows = self._draw(np.arange(self.num_envs), options.get("scenario_ids"))
+            rows = self._draw(np.arange(self.num_envs), opts.get("scenario_ids"))
             self._state = core.reset(self.pool.batch, self.sim_config, rows=rows)
         else:
-            mask = np.asarray(mask, dtype=bool)
-            self._state = self._reset_rows(mask, options.get("scenario_ids"))
+            self._state = self._reset_rows(mask, opts.get("scenario_ids"))
         self._autoreset &= ~mask
+        self._ended &= ~mask
         return self._observe(self._state), self._reset_info(mask)
 
     def _reset_rows(self, mask: NDArray[np.bool_], ids: Sequence[str] | None = None) -> SimState:
@@ -227,9 +253,16 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
         return {"scenario_id": ids, "_scenario_id": mask.copy()}
 
     def step(self, actions: Obs) -> tuple[Obs, NDArray[np.float32], NDArray[np.bool_], NDArray[np.bool_], Info]:
+        """One 0.1 s step of all B sub-environments under `actions` float32[B, 2] (see the module docstring)."""
         if self._state is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        act = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, 2)
+        if self._ended.any():
+            which = ", ".join(map(str, np.flatnonzero(self._ended)[:8]))
+            raise EpisodeEndedError(
+                f"sub-environment(s) {which} ended (autoreset DISABLED): reset them with "
+                "reset(options={'reset_mask': ...}) before step()"
+            )
+        act = check_actions(actions, (self.num_envs, 2))
         state, info = core.step(self.pool.batch, self._state, act, self.sim_config)
         reward = info.reward.copy()
         terminated, truncated = info.terminated.copy(), info.truncated.copy()
@@ -252,6 +285,8 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
             obs = self._observe(self._state)
         elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
             self._autoreset = ended
+        else:
+            self._ended |= ended
         infos["scenario_id"] = np.array([self.pool.ids[int(r)] for r in self._state.row], dtype=object)
         infos.setdefault("_scenario_id", np.zeros(self.num_envs, dtype=bool))
         return obs, reward, terminated, truncated, infos

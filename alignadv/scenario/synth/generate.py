@@ -11,6 +11,7 @@ its family): not on n's batching, the batch size or the number of worker process
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
@@ -30,6 +31,7 @@ from alignadv.scenario.synth.record import build_scenario
 from alignadv.scenario.synth.spawn import layout
 from alignadv.scenario.synth.tables import compile_network
 from alignadv.scenario.synth.traffic import SimLog
+from alignadv.scenario.synth.workers import die_with_parent
 from alignadv.scenario.types import DT, Scenario
 
 GENERATOR_VERSION = "alignadv-synth-1"
@@ -178,9 +180,14 @@ def iter_synthesize(cfg: SynthConfig, workers: int = 1) -> Iterator[Synthesized]
         return
     from alignadv.scenario.codec import decode_scenario
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent, initargs=(os.getpid(),))
+    try:  # workers end with this process (workers.py); an error, interrupt or early stop ends them too
         for rows in pool.map(_encoded_chunk, [(c, cfg) for c in chunks]):
             yield from (Synthesized(decode_scenario(b), q, st) for b, q, st in rows)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
 
 
 def synthesize(n: int, seed: int = 0, workers: int = 1, **overrides: object) -> list[Scenario]:

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from alignadv import cli
+from alignadv.cli.common import EXIT_PARTIAL
 from alignadv.scenario.dataset import load_dataset, read_manifest
 from alignadv.scenario.scenarionet_export import export_scenarionet
 from alignadv.scenario.types import scenario_arrays_equal
@@ -51,11 +52,13 @@ def test_import_json_writes_a_dataset_with_the_report(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], source_dir: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "ds"
-    code, stdout, _ = run_cli(
+    code, stdout, stderr = run_cli(
         monkeypatch, capsys, "data", "import", "--scenarionet", str(source_dir), "--out", str(out), "--json"
     )
-    assert code == 0
+    assert code == EXIT_PARTIAL  # the malicious file was refused and skipped, the others imported
+    assert stderr.strip().splitlines()[-1].startswith("warning: partial import: 1 of 3 file(s) refused")
     doc = json.loads(stdout)  # exactly one JSON document
+    assert doc["partial"] is True
     assert [r["id"] for r in doc["scenarios"]] == ["cli-a", "cli-b"]
     assert doc["scenarios"][0]["agents"] == {"veh": 2, "ped": 1, "cyc": 0, "oth": 0}
     assert len(doc["refused"]) == 1 and "UnsafePickleError" in doc["refused"][0]["reason"]
@@ -71,7 +74,7 @@ def test_import_prints_a_table_on_stderr_only(
     code, stdout, stderr = run_cli(
         monkeypatch, capsys, "data", "import", "--scenarionet", str(source_dir), "--out", str(tmp_path / "ds")
     )
-    assert code == 0 and stdout == ""
+    assert code == EXIT_PARTIAL and stdout == ""
     assert "cli-a" in stderr and "cli-b" in stderr and "refused" in stderr and "SDC path m" in stderr
 
 
@@ -79,10 +82,10 @@ def test_import_refuses_to_overwrite_without_the_flag(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], source_dir: Path, tmp_path: Path
 ) -> None:
     args = ("data", "import", "--scenarionet", str(source_dir), "--out", str(tmp_path / "ds"), "--json")
-    assert run_cli(monkeypatch, capsys, *args)[0] == 0
+    assert run_cli(monkeypatch, capsys, *args)[0] == EXIT_PARTIAL
     code, _, stderr = run_cli(monkeypatch, capsys, *args)
     assert code != 0 and stderr.strip().startswith("error:") and len(stderr.strip().splitlines()) == 1
-    assert run_cli(monkeypatch, capsys, *args, "--overwrite")[0] == 0
+    assert run_cli(monkeypatch, capsys, *args, "--overwrite")[0] == EXIT_PARTIAL
 
 
 def test_window_flag(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
@@ -122,7 +125,7 @@ def test_export_round_trips_through_import(
     ds, exported, again = tmp_path / "ds", tmp_path / "exported", tmp_path / "again"
     assert (
         run_cli(monkeypatch, capsys, "data", "import", "--scenarionet", str(source_dir), "--out", str(ds), "--json")[0]
-        == 0
+        == EXIT_PARTIAL
     )
     code, stdout, _ = run_cli(
         monkeypatch, capsys, "data", "export", "--scenarionet", "--out", str(exported), str(ds), "--json"

@@ -10,6 +10,7 @@ from gymnasium.vector import AutoresetMode
 
 from alignadv.envs_registration import ENV_ID, register_envs
 from alignadv.scenario.types import AgentType
+from alignadv.sim.env_checks import EpisodeEndedError
 from alignadv.sim.env_pool import ScenarioSet
 from alignadv.sim.envs import AlignADVScenarioEnv, AlignADVVectorEnv
 from alignadv.sim.sampler import FixedSampler, SamplerError, UniformSampler, WeightedSampler, make_sampler
@@ -82,10 +83,12 @@ def test_disabled_autoreset_and_reset_mask(scenarios: ScenarioSet) -> None:
     env = AlignADVVectorEnv(2, scenarios=scenarios, autoreset_mode=AutoresetMode.DISABLED)
     env.reset(seed=0, options={"scenario_ids": ["s0", "s2"]})
     _run_until_end(env)
-    env.step(np.zeros((2, 2), np.float32))
-    assert env.state is not None and env.state.done[0]
+    assert env.state is not None and env.state.done[0] and not env.state.done[1]
+    with pytest.raises(EpisodeEndedError, match=r"sub-environment\(s\) 0 ended"):  # no silent frozen steps
+        env.step(np.zeros((2, 2), np.float32))
     env.reset(options={"reset_mask": np.array([True, False]), "scenario_ids": ["s1"]})
     assert not env.state.done[0] and env.pool.ids[int(env.state.row[0])] == "s1" and env.state.steps[1] > 0
+    env.step(np.zeros((2, 2), np.float32))  # stepping works again once the ended one is reset
 
 
 def test_seeding_is_reproducible(scenarios: ScenarioSet) -> None:
