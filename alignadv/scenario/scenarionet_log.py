@@ -1,11 +1,10 @@
 """One loaded ScenarioNet dict -> `SourceLog`: tracks, traffic lights, time and metadata, normalised.
 
-Handles every track/light quirk of FORMAT.md in one place: Waymo layouts A/B/C (per-frame box as
+Handles every track quirk of FORMAT.md in one place: Waymo layouts A/B/C (per-frame box as
 (T,), (T, 1) or `size` (T, 3)); nuScenes float64 0/1 `valid`; unwrapped Waymo headings (wrapped to
 [-pi, pi)); the swapped nuScenes ego box (length and width swapped when the SDC's length < width);
-traffic lights in layout A (strings, top-level `lane` and `stop_point`) and B/C (Waymo int codes,
-per-frame `lane`/`stop_point`: the most common non-zero lane and its first stop point are used);
-logs that are not 10 Hz are resampled (`resample.py`). The map is read by `scenarionet_map.py`.
+logs that are not 10 Hz are resampled (`resample.py`). The map is read by `scenarionet_map.py`,
+the traffic lights (layouts A and B/C) by `scenarionet_lights.py`.
 Agent box = median over valid frames of the per-frame (length, width, height). The current-frame
 rule is applied here: current_index = max(metadata.current_time_index or 0, 10).
 
@@ -20,7 +19,6 @@ first (`LimitExceededError`).
 from __future__ import annotations
 
 import json
-from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,12 +38,12 @@ from alignadv.scenario.limits import (
     text,
 )
 from alignadv.scenario.resample import resample_to_10hz
-from alignadv.scenario.scenarionet_map import SourceMap, as_points, parse_map, quantize
+from alignadv.scenario.scenarionet_lights import parse_lights
+from alignadv.scenario.scenarionet_map import SourceMap, parse_map, quantize
 from alignadv.scenario.types import (
     DT,
     HISTORY_FRAMES,
     AgentType,
-    LightState,
     wrap_angle,
 )
 from alignadv.scenario.unpickle import restricted_load
@@ -70,14 +68,6 @@ TRACK_TYPES: dict[str, AgentType] = {
     "TRAFFIC_OBJECT": AgentType.OTHER,
     "OTHER": AgentType.OTHER,
     "UNSET": AgentType.UNSET,
-}
-LIGHT_STATE_CODES: dict[str | None, LightState] = {
-    **{f"LANE_STATE_{s.name}": s for s in LightState},
-    None: LightState.UNKNOWN,
-    "TRAFFIC_LIGHT_UNKNOWN": LightState.UNKNOWN,
-    "TRAFFIC_LIGHT_RED": LightState.STOP,
-    "TRAFFIC_LIGHT_YELLOW": LightState.CAUTION,
-    "TRAFFIC_LIGHT_GREEN": LightState.GO,
 }
 
 
@@ -203,87 +193,6 @@ def _parse_tracks(tracks: Mapping[Any, Any], frames: int, path: str, limits: Imp
 
 
 # --------------------------------------------------------------------------------------------
-# traffic lights
-
-
-_MAX_LIGHT_CODE = int(max(LightState))
-
-
-def _light_codes(raw: Any, frames: int, path: str, lid: str) -> NDArray[np.int8]:
-    """Per-frame light states (strings, None or Waymo int codes) as int8[T] LightState codes."""
-    if raw is not None and not isinstance(raw, list | tuple | np.ndarray):
-        raise ScenarioFormatError(path, f"traffic light {lid}: object_state is {type(raw).__name__}, not a list")
-    count = 0 if raw is None else len(raw)
-    if count != frames:
-        raise ScenarioFormatError(path, f"traffic light {lid}: {count} states for {frames} frames")
-    values = list(raw) if raw is not None else []
-    try:
-        codes = [
-            v if isinstance(v, int) else LIGHT_STATE_CODES[v] if v is None or isinstance(v, str) else int(v)
-            for v in values
-        ]
-    except KeyError as exc:
-        raise ScenarioFormatError(path, f"traffic light {lid}: unknown state {str(exc.args[0])[:80]!r}") from None
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise ScenarioFormatError(path, f"traffic light {lid}: state is not a code or name ({exc})") from exc
-    out = np.asarray(codes, dtype=np.int64)
-    if out.size and (out.min() < 0 or out.max() > _MAX_LIGHT_CODE):
-        raise ScenarioFormatError(path, f"traffic light {lid}: state code outside the Waymo enum 0..{_MAX_LIGHT_CODE}")
-    return out.astype(np.int8)
-
-
-def _light_lane_and_stop(
-    light: Mapping[str, Any], frames: int, path: str, lid: str, limits: ImportLimits
-) -> tuple[str | None, Any]:
-    """(controlled lane id or None, stop point) for layout A (top level) or B/C (per frame)."""
-    if "lane" in light:
-        stop = light.get("stop_point")
-        return text(light["lane"], f"traffic light {lid}: lane", path), stop if stop is not None else ()
-    state = light.get("state", {})
-    if not isinstance(state, Mapping):
-        raise ScenarioFormatError(path, f"traffic light {lid}: state is not a dict")
-    where = f"traffic light {lid}: state"
-    lanes = numeric_array(state.get("lane", np.zeros(frames)), np.int64, f"{where} lane", path, limits).reshape(-1)
-    nonzero = lanes[lanes != 0]
-    if not nonzero.size:
-        return None, ()
-    lane = Counter(nonzero.tolist()).most_common(1)[0][0]
-    raw_stops = state.get("stop_point", np.zeros((frames, 3)))
-    stops = numeric_array(raw_stops, np.float64, f"{where} stop_point", path, limits).reshape(len(lanes), -1)
-    return str(lane), stops[int(np.argmax(lanes == lane))]
-
-
-def _parse_lights(
-    states: Any, frames: int, lane_index: dict[str, int], path: str, limits: ImportLimits
-) -> dict[str, Any]:
-    if states is not None and not isinstance(states, Mapping):
-        raise ScenarioFormatError(path, f"dynamic_map_states is {type(states).__name__}, not a dict")
-    states = states or {}
-    check_alloc(path, "traffic-light states", (len(states), frames), 8, limits)
-    ids, lanes, stops, codes = [], [], [], []
-    missing = 0
-    for key, light in states.items():
-        lid = text(key, "traffic light id", path)
-        if not isinstance(light, Mapping):
-            raise ScenarioFormatError(path, f"traffic light {lid}: not a dict")
-        lane, stop = _light_lane_and_stop(light, frames, path, lid, limits)
-        stop_xy = as_points(stop, f"traffic light {lid} stop_point", path, limits)
-        ids.append(lid)
-        lanes.append(lane_index.get(lane, -1) if lane is not None else -1)
-        missing += lanes[-1] < 0
-        stops.append(stop_xy[0] if len(stop_xy) else np.zeros(2))
-        state = light.get("state", {})
-        codes.append(_light_codes(state.get("object_state") if isinstance(state, Mapping) else None, frames, path, lid))
-    return {
-        "light_ids": tuple(ids),
-        "light_lane": np.asarray(lanes, dtype=np.int32),
-        "light_stop": np.asarray(stops, dtype=np.float64).reshape(-1, 2),
-        "light_state": np.asarray(codes, dtype=np.int8).reshape(-1, frames),
-        "lights_without_lane": missing,
-    }
-
-
-# --------------------------------------------------------------------------------------------
 # whole file
 
 
@@ -398,7 +307,7 @@ def parse_source_log(raw: Mapping[str, Any], path: str, limits: ImportLimits = D
     ts = _timestamps(metadata, frames, path, limits)
     arrays = _parse_tracks(raw["tracks"], frames, path, limits)
     road = parse_map(raw["map_features"], path, limits)
-    lights = _parse_lights(raw.get("dynamic_map_states"), frames, road.lane_index(), path, limits)
+    lights = parse_lights(raw.get("dynamic_map_states"), frames, road.lane_index(), path, limits)
     source_current = as_int(metadata.get("current_time_index") or 0, "metadata.current_time_index", path)
     current = max(_to_10hz(arrays, lights, ts, source_current), HISTORY_FRAMES)
     if current >= arrays["valid"].shape[1]:
