@@ -16,7 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from alignadv.errors import AlignADVError, ConfigError
 from alignadv.sim.obs_config import OBSERVATION_PRESETS
@@ -72,9 +72,16 @@ class EnvSection(_Section):
     dataset_dir: Name | None = None
     synth_n: Annotated[int, Field(ge=2, le=1_000_000)] = _unset()
     synth_seed: Annotated[int, Field(ge=0, lt=2**32)] = _unset()
-    observation: Annotated[str, Field(pattern="^(" + "|".join(OBSERVATION_PRESETS) + ")$")] = _unset()
+    observation: str = _unset()
     num_envs: Annotated[int, Field(ge=1, le=4096)] = _unset()
     eval_split: Annotated[str, Field(min_length=1, max_length=100)] = _unset()
+
+    @field_validator("observation")
+    @classmethod
+    def _known_preset(cls, value: str) -> str:
+        if value not in OBSERVATION_PRESETS:
+            raise ValueError(f"unknown observation preset (presets: {', '.join(OBSERVATION_PRESETS)})")
+        return value
 
 
 class JobSection(_Section):
@@ -111,7 +118,8 @@ def _describe(exc: ValidationError) -> str:
             what = f"unknown key '{loc}' (keys: {', '.join(model.model_fields)})"
     else:
         got = repr(err.get("input"))
-        what = f"{loc}: {err['msg']} (got {got if len(got) <= 60 else got[:57] + '...'})"
+        msg = str(err["msg"]).removeprefix("Value error, ")
+        what = f"{loc}: {msg} (got {got if len(got) <= 60 else got[:57] + '...'})"
     more = exc.error_count() - 1
     return what + (f"; and {more} more problem(s)" if more else "")
 

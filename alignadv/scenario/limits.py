@@ -38,9 +38,12 @@ class ImportLimits(BaseModel):
     """Points over all map polylines and polygons (real: ≤ 64 k)."""
     max_depth: int = Field(default=8, gt=0)
     """Nesting depth of a list value the importer converts (a polyline as lists is depth 2)."""
+    max_list_items: int = Field(default=1_000_000, gt=0)
+    """Items of one list value the importer converts to an array, shared references counted each
+    time (a list costs a Python step per item; real files have ≤ 64 k in all)."""
     max_alloc_bytes: int = Field(default=256 * MiB, gt=0)
     """Bytes of any one array or object built from the file (checked before it is allocated)."""
-    max_total_bytes: int = Field(default=1024 * MiB, gt=0)
+    max_total_bytes: int = Field(default=512 * MiB, gt=0)
     """Bytes the unpickler may build in all from one file (shared references count each time)."""
 
     def with_overrides(self, specs: list[str]) -> ImportLimits:
@@ -85,12 +88,14 @@ def check_alloc(path: str, what: str, shape: tuple[int, ...], itemsize: int, lim
 
 
 _NUMBER = (int, float, bool, np.integer, np.floating, np.bool_)
+_PLAIN_NUMBERS = frozenset({int, float, bool, np.float64, np.float32, np.int64, np.int32, np.bool_})
 
 
 def _list_extent(value: Any, where: str, path: str, limits: ImportLimits, itemsize: int) -> None:
-    """Walk nested lists/tuples iteratively: depth ≤ max_depth, items × itemsize ≤ max_alloc_bytes,
-    leaves numbers. Shared references count every time (np.asarray would copy each), and the walk
-    stops at the first item over the bound, so it costs at most max_alloc_bytes / itemsize steps.
+    """Walk nested lists/tuples iteratively: depth ≤ max_depth, items ≤ max_list_items and
+    items × itemsize ≤ max_alloc_bytes, leaves numbers. Shared references count every time
+    (np.asarray would copy each), and every node's size is checked before its items are looked at,
+    so the walk costs at most max_list_items steps.
     """
     stack: list[tuple[Any, int]] = [(value, 1)]
     items = 0
@@ -98,7 +103,10 @@ def _list_extent(value: Any, where: str, path: str, limits: ImportLimits, itemsi
         node, depth = stack.pop()
         check_count(path, f"{where}: list nesting depth", depth, "max_depth", limits)
         items += len(node)
+        check_count(path, f"{where}: list items", items, "max_list_items", limits)
         check_count(path, f"{where}: nested lists need bytes", items * itemsize, "max_alloc_bytes", limits)
+        if set(map(type, node)) <= _PLAIN_NUMBERS:  # a row of numbers: nothing to descend into (C speed)
+            continue
         for item in node:
             if isinstance(item, list | tuple):
                 stack.append((item, depth + 1))

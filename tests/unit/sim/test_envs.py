@@ -9,6 +9,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 from alignadv.envs_registration import ENV_ID, register_envs
+from alignadv.errors import EnvUsageError
 from alignadv.scenario.types import AgentType
 from alignadv.sim.env_checks import EpisodeEndedError
 from alignadv.sim.env_pool import ScenarioSet
@@ -148,3 +149,89 @@ def test_default_scenario_set_without_arguments() -> None:
     obs, info = env.reset(seed=0)
     assert obs.shape == (161,) and info["scenario_id"].startswith("syn-")
     assert len(env.unwrapped.scenario_ids) == 16  # type: ignore[attr-defined]
+
+
+# --- misuse (issue 11, case 8): errors that say what was expected ------------------------------
+
+
+def test_stepping_a_finished_episode_raises_instead_of_looping_forever(scenarios: ScenarioSet) -> None:
+    env = AlignADVScenarioEnv(scenarios=scenarios, observation=None)
+    env.reset(seed=0, options={"scenario_id": "s0"})
+    ended = False
+    for _ in range(100):
+        *_, terminated, truncated, _ = env.step(np.array([0.0, 0.5], np.float32))
+        ended = terminated or truncated
+        if ended:
+            break
+    assert ended
+    with pytest.raises(EpisodeEndedError, match=r"episode has ended \((terminated|truncated)\); call reset\(\)"):
+        env.step(np.zeros(2, np.float32))
+    with pytest.raises(gym.error.ResetNeeded):  # gymnasium's own type, so generic wrappers understand it
+        env.step(np.zeros(2, np.float32))
+    env.reset()
+    env.step(np.zeros(2, np.float32))
+
+
+@pytest.mark.parametrize(
+    ("action", "message"),
+    [
+        (np.zeros(3, np.float32), r"shape \(2,\).*got shape \(3,\)"),
+        (np.zeros((1, 2), np.float32), r"got shape \(1, 2\)"),
+        ("left", "got a str"),
+        ({"steer": 0.0}, "got a dict"),
+        (None, "got a NoneType"),
+        (np.array(["a", "b"]), "dtype <U1"),
+        ([0.0, [1.0]], "not an array"),
+        (np.array([np.nan, 0.0]), "must be finite"),
+    ],
+    ids=["too-long", "batched", "str", "dict", "none", "strings", "ragged", "nan"],
+)
+def test_wrong_actions_say_what_was_expected(scenarios: ScenarioSet, action: object, message: str) -> None:
+    env = AlignADVScenarioEnv(scenarios=scenarios, observation=None)
+    env.reset(seed=0)
+    with pytest.raises(EnvUsageError, match=message) as info:
+        env.step(action)  # type: ignore[arg-type]
+    assert "[steering, throttle_brake]" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ([1, 2], "options must be None or a dict with keys scenario_id, got a list"),
+        ({"scenario_ids": ["s0"]}, r"unknown reset option\(s\) scenario_ids \(known: scenario_id\)"),
+        ({"scenario_id": "nope"}, "'nope' is not one of this env's 3 scenario ids"),
+        ({"scenario_id": 3}, "a int is not one of"),
+    ],
+)
+def test_bad_reset_options_say_what_was_expected(scenarios: ScenarioSet, options: object, message: str) -> None:
+    env = AlignADVScenarioEnv(scenarios=scenarios, observation=None)
+    with pytest.raises(EnvUsageError, match=message):
+        env.reset(options=options)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"reset_mask": np.array([True, False])}, r"bool array of shape \(3,\), got an array of shape \(2,\)"),
+        ({"reset_mask": np.array([1, 0, 1])}, "dtype int64"),
+        ({"reset_mask": "all"}, "got a str"),
+        ({"reset_mask": np.array([True, False, True]), "scenario_ids": ["s0"]}, r"1 id\(s\) for 2 resetting"),
+        ({"scenario_ids": "s0s1s2"}, "must be a list of 3 scenario id"),
+        ({"scenario_ids": ["s0", "s1", "zz"]}, "'zz' is not one of this env's scenario ids"),
+        ({"reset_masks": None}, "unknown reset option"),
+    ],
+)
+def test_vector_reset_options_are_checked(scenarios: ScenarioSet, options: dict[str, object], message: str) -> None:
+    env = AlignADVVectorEnv(3, scenarios=scenarios, observation=None)
+    env.reset(seed=0)
+    with pytest.raises(EnvUsageError, match=message):
+        env.reset(options=options)
+
+
+@pytest.mark.parametrize("shape", [(6,), (3, 3), (2, 2), (3,)])
+def test_vector_actions_must_be_b_by_2(scenarios: ScenarioSet, shape: tuple[int, ...]) -> None:
+    env = AlignADVVectorEnv(3, scenarios=scenarios, observation=None)
+    env.reset(seed=0)
+    with pytest.raises(EnvUsageError, match=rf"shape \(3, 2\).*got shape \({shape[0]},"):
+        env.step(np.zeros(shape, np.float32))
+    env.step(np.zeros((3, 2), np.float32))  # the right shape still works
