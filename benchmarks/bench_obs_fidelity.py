@@ -52,11 +52,13 @@ POSE_FIELDS = (
 )
 
 
-def _dump(data: Path, out: Path, preset: str) -> str | None:
-    """Run obs_dump.py with the MetaDrive venv; returns an error message or None."""
+def _dump(data: Path, out: Path, preset: str, policy: Path | None = None) -> str | None:
+    """Run obs_dump.py with the MetaDrive venv (replaying the log, or driving `policy`); an error message or None."""
     if not MD_PYTHON.exists():
         return f"MetaDrive venv missing ({MD_PYTHON}); run bash benchmarks/metadrive/setup.sh"
     cmd = [str(MD_PYTHON), str(DUMP_SCRIPT), "--split-size", "--preset", preset, "--out", str(out)]
+    if policy is not None:
+        cmd += ["--policy", str(policy)]
     for sub in sorted(p for p in data.iterdir() if p.is_dir()):
         cmd += ["--data", str(sub)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
@@ -88,8 +90,10 @@ def our_observations(s: Scenario, dump: dict[str, np.ndarray], cfg: ObservationC
             if "ego_velocity" in dump
             else dump["ego_speed"].astype(np.float32)[:, None] * np.stack([np.cos(heading), np.sin(heading)], -1)
         ),
-        last_action=np.zeros((steps, 2), np.float32),
-        prev_heading=heading,
+        last_action=dump["last_action"].astype(np.float32)
+        if "last_action" in dump
+        else np.zeros((steps, 2), np.float32),
+        prev_heading=dump["prev_heading"].astype(np.float32) if "prev_heading" in dump else heading,
         long=loc.long,
         lat=loc.lat,
     )
@@ -193,25 +197,37 @@ DIAGNOSIS_NOTE = (
 )
 
 
+DRIVEN = {"cat_driven_e1": ("cat", REPO_ROOT / "results" / "experts" / "e1")}
+"""Extra comparisons at policy-driven states (sideslip, real steering): name -> (preset, bundle driven in MetaDrive)."""
+
+
 def run(
     quick: bool = False, dump_dir: Path | None = None, presets: tuple[str, ...] = ("scenarioenv", "cat")
 ) -> dict[str, Any]:
-    """Dump (unless `dump_dir/<preset>` exists) and compare each preset; writes results/sim/obs_fidelity.json."""
+    """Dump (unless `dump_dir/<preset>` exists) and compare each preset, then the same at states a policy drives
+    MetaDrive through (`DRIVEN`); writes results/sim/obs_fidelity.json."""
     real = get_settings().real_data_dir()
     if real is None:
         return {"skipped": "real ScenarioNet data not found (ALIGNADV_SCENARIONET_DIR)"}
     out: dict[str, Any] = {"tolerance": TOLERANCE, "note": DIAGNOSIS_NOTE, "presets": {}}
+    jobs = [(p, p, None) for p in presets] + [(name, p, bundle) for name, (p, bundle) in DRIVEN.items()]
     with tempfile.TemporaryDirectory(prefix="obs_fidelity_") as tmp:
-        for preset in presets:
-            folder = (dump_dir or Path(tmp)) / preset
+        for name, preset, bundle in jobs:
+            folder = (dump_dir or Path(tmp)) / name
             if not folder.exists():
-                err = _dump(real, folder, preset)
+                policy = None
+                if bundle is not None:
+                    from benchmarks.metadrive.transfer_ours import export
+
+                    policy = Path(tmp) / f"policy_{export([bundle], Path(tmp))[0]}.npz"
+                err = _dump(real, folder, preset, policy)
                 if err:
                     return {"skipped": f"peer unavailable: {err}"}
-            out["presets"][preset] = compare(folder, real, observation_preset(preset))
+            out["presets"][name] = compare(folder, real, observation_preset(preset))
     heads = []
     for preset, res in out["presets"].items():
-        share = {k: res["fields"][k]["within_tol"] for k in POSE_FIELDS if k in res["fields"]}
+        names = res["fields"] if preset in DRIVEN else POSE_FIELDS  # driven states: the ego fields count too
+        share = {k: res["fields"][k]["within_tol"] for k in names if k in res["fields"]}
         heads.append(f"{preset}: " + ", ".join(f"{k} {v:.1%}" for k, v in share.items()))
     out["headline"] = "within ±0.01 of MetaDrive — " + "; ".join(heads)
     OUT.parent.mkdir(parents=True, exist_ok=True)

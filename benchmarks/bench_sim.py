@@ -11,6 +11,9 @@ Peers, run as subprocesses from their own venvs in this same run (never a hard-c
 MetaDrive 0.4.3 ScenarioEnv (`benchmarks/metadrive/bench_metadrive.py`, same files) and highway-env
 `highway-v0` (`benchmarks/highway/bench_highway.py`). A missing venv is reported as "peer unavailable".
 Targets (issue 4): single >= 5x MetaDrive, B=256 >= 100x, observation off >= 1000x, resets >= 100x.
+Issue 10 (the raycast vehicle and the contact response): the same single / B = 256 / observation-off figures
+with the model before it (`dynamics="kinematic"`, `contact_response=False`) in this same run, and the ratio
+raycast / kinematic (target >= 0.8 each).
 """
 
 from __future__ import annotations
@@ -29,10 +32,15 @@ import numpy as np
 from alignadv.scenario.types import Scenario
 from alignadv.settings import REPO_ROOT, get_settings
 from alignadv.sim import core
+from alignadv.sim.config import SimConfig
 from alignadv.sim.envs import AlignADVScenarioEnv, AlignADVVectorEnv
 
 SIZES = (1, 4, 16, 64, 256, 1024)
 TARGETS = {"single": 5.0, "vector_256": 100.0, "obs_off": 1000.0, "resets": 100.0}
+BEFORE = SimConfig(dynamics="kinematic", contact_response=False)
+"""The simulator before issue 10, measured in the same run as the reference for "no regression"."""
+KEEP = 0.8
+"""Issue 10: the current model keeps >= 80 % of the earlier model's throughput."""
 MD_PY = REPO_ROOT / "benchmarks" / ".venv-metadrive" / "bin" / "python"
 HW_PY = REPO_ROOT / "benchmarks" / ".venv-highway" / "bin" / "python"
 
@@ -53,8 +61,8 @@ def _actions(rng: np.random.Generator, b: int) -> np.ndarray:
     return rng.uniform(-1.0, 1.0, size=(b, 2)).astype(np.float32)
 
 
-def _single(scenarios: list[Scenario], steps: int) -> dict[str, float]:
-    env = AlignADVScenarioEnv(scenarios=scenarios)
+def _single(scenarios: list[Scenario], steps: int, sim_config: SimConfig | None = None) -> dict[str, float]:
+    env = AlignADVScenarioEnv(scenarios=scenarios, sim_config=sim_config)
     rng = np.random.default_rng(0)
     env.reset(seed=0)
     step_s = reset_s = 0.0
@@ -90,8 +98,14 @@ def _nbytes(obj: Any, seen: set[int] | None = None) -> int:
     return 0
 
 
-def _vector(scenarios: list[Scenario], b: int, steps: int, observation: str | None = "scenarioenv") -> dict[str, Any]:
-    env = AlignADVVectorEnv(b, scenarios=scenarios, observation=observation)
+def _vector(
+    scenarios: list[Scenario],
+    b: int,
+    steps: int,
+    observation: str | None = "scenarioenv",
+    sim_config: SimConfig | None = None,
+) -> dict[str, Any]:
+    env = AlignADVVectorEnv(b, scenarios=scenarios, observation=observation, sim_config=sim_config)
     rng = np.random.default_rng(0)
     env.reset(seed=0)
     acts = [_actions(rng, b) for _ in range(steps)]
@@ -107,9 +121,11 @@ def _vector(scenarios: list[Scenario], b: int, steps: int, observation: str | No
             "pool_bytes_per_scenario": pool / len(scenarios), "bytes_per_env": per_env}  # fmt: skip
 
 
-def _core_only(scenarios: list[Scenario], b: int, steps: int) -> dict[str, Any]:
-    """The bare batched step (no gymnasium, no observation): what expert and generator rollouts run."""
-    env = AlignADVVectorEnv(1, scenarios=scenarios, observation=None)
+def _core_only(scenarios: list[Scenario], b: int, steps: int, sim_config: SimConfig | None = None) -> dict[str, Any]:
+    """The bare batched step (no gymnasium, no observation): what expert and generator rollouts run.
+
+    Active steps (rows not yet done) are the figure of record; scenario_steps_per_s also counts finished rows."""
+    env = AlignADVVectorEnv(1, scenarios=scenarios, observation=None, sim_config=sim_config)
     batch, cfg = env.pool.batch, env.sim_config
     rng = np.random.default_rng(0)
     state = core.reset(batch, cfg, rows=rng.integers(0, batch.size, size=b))
@@ -217,11 +233,26 @@ def run(quick: bool = False) -> dict[str, Any]:
     hw = _peer(
         ["benchmarks/highway/bench_highway.py", "--steps", str(steps // 2)], HW_PY, "benchmarks/highway/setup.sh", 900
     )
+    before = {
+        "config": {"dynamics": BEFORE.dynamics, "contact_response": BEFORE.contact_response},
+        "single": _single(scenarios, steps, BEFORE),
+        "vector_256": _vector(scenarios, 256, 20 if quick else 78, sim_config=BEFORE),
+        "obs_off_core": _core_only(scenarios, 1024, 20 if quick else 100, BEFORE),
+    }
+    now_256 = next((v for v in ours["vector"] if v["B"] == 256), ours["vector"][-1])
+    keep = {
+        "single": ours["single"]["steps_per_s"] / before["single"]["steps_per_s"],
+        "vector_256": now_256["scenario_steps_per_s"] / before["vector_256"]["scenario_steps_per_s"],
+        "obs_off_core": ours["obs_off_core"]["active_steps_per_s"] / before["obs_off_core"]["active_steps_per_s"],
+    }
+    ours["vs_before"] = {"before": before, "kept": {k: {"ratio": round(v, 3), "target": KEEP, "met": v >= KEEP}
+                                                   for k, v in keep.items()}}  # fmt: skip
     ratios = _ratios(ours, md)
     v256 = next((v for v in ours["vector"] if v["B"] == 256), ours["vector"][-1])
     head = f"single {ours['single']['steps_per_s']:.0f}/s, B=256 {v256['scenario_steps_per_s']:.0f}/s"
     if "unavailable" not in ratios:
         head += " | x MetaDrive: " + ", ".join(f"{k} {v['ratio']}x" for k, v in ratios.items())
+    head += " | kept vs kinematic: " + ", ".join(f"{k} {v['ratio']:.0%}" for k, v in ours["vs_before"]["kept"].items())
     hw_ratio = ours["single"]["steps_per_s"] / hw["steps_per_s"] if "steps_per_s" in hw else None
     return {"data": label, "ours": ours, "metadrive": md, "highway_env": hw, "ratios_vs_metadrive": ratios,
             "highway_ratio_single": hw_ratio, "headline": head}  # fmt: skip

@@ -21,6 +21,7 @@ probe data are inputs, not outputs. Standard library + NumPy + matplotlib; no Me
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 import json
 import math
@@ -101,6 +102,38 @@ def replay_kinematic(runs: list[dict[str, Any]], config: SimConfig | None = None
             rows.append([xy[0, 0], xy[0, 1], h[0], vel[0], vel[1], math.nan, v[0]])
         out.append(np.array(rows))
     return out
+
+
+def replay_sequences(runs: list[dict[str, Any]], config: SimConfig) -> list[np.ndarray]:
+    """`vehicle_probe.py sequences` runs in our dynamics: each from its real file's spawn (the SDC's first pose
+    and logged velocity, as ScenarioEnv's reset), no traffic; float64[steps, 3] (x, y in the file frame, heading)."""
+    from alignadv.scenario.scenarionet import read_scenarionet_file
+    from alignadv.sim.batch import ScenarioBatch
+    from alignadv.sim.core import reset
+    from alignadv.sim.dynamics import advance
+
+    out = []
+    for r in runs:
+        s = read_scenarionet_file(r["file"])
+        state = reset(ScenarioBatch.from_scenarios([s]), config)  # the ego's spawn exactly as an episode's
+        rows = []
+        for a in r["actions"]:
+            m = advance(state, np.array([a], F32), config)
+            state = _Ego(m.xy, m.heading, m.speed, m.velocity, m.chassis)  # type: ignore[assignment]
+            rows.append([m.xy[0, 0] + s.origin[0], m.xy[0, 1] + s.origin[1], m.heading[0]])
+        out.append(np.array(rows, np.float64))
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class _Ego:
+    """The fields `dynamics.advance` reads."""
+
+    ego_xy: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    velocity: np.ndarray
+    chassis: np.ndarray
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:

@@ -12,8 +12,12 @@ MetaDrive had spawned (to explain differences), into one ``<id>.npz`` per scenar
         --split-size --out /tmp/md_obs
 
 ``--preset cat`` sets CAT's sensors instead (30-beam lidar with 3 nearest vehicles, 30-beam side
-detector, 12-beam lane-line detector; 112-d). npz keys: ``obs`` float32[S, D]; ``t`` int[S] (log frame
-of the traffic = episode step);
+detector, 12-beam lane-line detector; 112-d). ``--policy FILE.npz`` drives a NumPy actor
+(``transfer_md.NumpyActor``) instead of replaying the log, with the ego's forces pinned to 800 N / 130 N·s,
+so the states include sideslip (the ego's velocity is not along its heading) and real steering; the
+episode ends when MetaDrive terminates it. npz keys: ``obs`` float32[S, D]; ``t`` int[S] (log frame
+of the traffic = episode step); ``ego_velocity`` [S, 2] m/s world, ``ego_steering`` [S], ``last_action``
+[S, 2] and ``prev_heading`` [S] rad (the ego state the observation was taken in);
 ``ego_xy`` float64[S, 2] in the *file* frame (MetaDrive frame minus its re-centring offset),
 ``ego_heading`` [S] rad, ``ego_speed`` [S] m/s; ``route_completion`` [S]; ``offset_xy`` [2]
 (file frame = MetaDrive frame - offset); objects as flat rows ``obj_step`` int[M], ``obj_track``
@@ -64,8 +68,10 @@ def _objects(env: Any, step: int, offset: np.ndarray, rows: dict[str, list[Any]]
         rows["obj_class"].append(type(obj).__name__)
 
 
-def dump_episode(env: Any, seed: int, cap: int | None) -> dict[str, Any]:
+def dump_episode(env: Any, seed: int, cap: int | None, policy: Any = None) -> dict[str, Any]:
     obs, _ = env.reset(seed=seed)
+    if policy is not None:
+        env.agent.config.update({"max_engine_force": 800.0, "max_brake_force": 130.0})
     dm = env.engine.data_manager
     sc = dm.current_scenario
     offset = np.asarray(sc["metadata"].get("old_origin_in_current_coordinate", [0.0, 0.0]), float)[:2]
@@ -73,8 +79,12 @@ def dump_episode(env: Any, seed: int, cap: int | None) -> dict[str, Any]:
     rows: dict[str, list[Any]] = {
         k: [] for k in ("obj_step", "obj_track", "obj_xy", "obj_heading", "obj_length", "obj_width", "obj_class")
     }
-    out: dict[str, list[Any]] = {k: [] for k in ("obs", "t", "ego_xy", "ego_heading", "ego_speed", "route_completion")}
+    keys = ("obs", "t", "ego_xy", "ego_heading", "ego_speed", "route_completion", "ego_velocity", "ego_steering",
+            "last_action", "prev_heading")  # fmt: skip
+    out: dict[str, list[Any]] = {k: [] for k in keys}
     step, done = 0, False
+    last_action = [0.0, 0.0]
+    prev_heading = float(env.agent.heading_theta)
     while True:
         agent = env.agent
         out["obs"].append(np.asarray(obs, np.float32))
@@ -83,10 +93,17 @@ def dump_episode(env: Any, seed: int, cap: int | None) -> dict[str, Any]:
         out["ego_heading"].append(float(agent.heading_theta))
         out["ego_speed"].append(float(agent.speed))
         out["route_completion"].append(float(agent.navigation.route_completion))
+        out["ego_velocity"].append(np.asarray(agent.velocity, float)[:2])
+        out["ego_steering"].append(float(agent.steering))
+        out["last_action"].append(list(last_action))
+        out["prev_heading"].append(prev_heading)
         _objects(env, step, offset, rows)
         if done or step >= limit:
             break
-        obs, _, term, trunc, _ = env.step([0.0, 0.0])  # ReplayEgoCarPolicy ignores the action
+        action = [0.0, 0.0] if policy is None else np.clip(policy(obs), -1.0, 1.0).astype(float).tolist()
+        prev_heading = float(agent.heading_theta)
+        obs, _, term, trunc, _ = env.step(action)  # ReplayEgoCarPolicy ignores the action
+        last_action = action if policy is not None else [0.0, 0.0]
         done = bool(term or trunc)
         step += 1
     arrays = {k: np.asarray(v) for k, v in out.items()}
@@ -103,7 +120,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cap", type=int, default=None, help="max steps per episode (default: T - 1)")
     ap.add_argument("--preset", choices=sorted(PRESETS), default="scenarioenv", help="sensor configuration")
     ap.add_argument("--out", required=True, type=Path, help="output folder for <id>.npz + index.json")
+    ap.add_argument("--policy", type=Path, default=None, help="drive this NumPy actor (policy_<name>.npz) instead")
     args = ap.parse_args(argv)
+    policy = None
+    if args.policy is not None:
+        from transfer_md import NumpyActor
+
+        policy = NumpyActor(args.policy)
     rc.patch_metadrive()
     rc.install_warning_counter(verbose=False)
     files: list[tuple[str, Path]] = []
@@ -123,15 +146,16 @@ def main(argv: list[str] | None = None) -> int:
             num_scenarios=len(entries),
             use_render=False,
             log_level=logging.ERROR,
-            agent_policy=ReplayEgoCarPolicy,
         )
+        if policy is None:
+            config["agent_policy"] = ReplayEgoCarPolicy
         if PRESETS[args.preset]:
             config["vehicle_config"] = PRESETS[args.preset]
         env = ScenarioEnv(config)
         try:
             for seed in range(len(entries)):
                 t0 = time.perf_counter()
-                arrays = dump_episode(env, seed, args.cap)
+                arrays = dump_episode(env, seed, args.cap, policy)
                 sid = str(arrays["scenario_id"])
                 np.savez_compressed(args.out / f"{sid}.npz", **arrays)
                 index["files"][sid] = {"steps": len(arrays["t"]), "seconds": round(time.perf_counter() - t0, 2)}
