@@ -6,13 +6,18 @@ Defaults reproduce MetaDrive 0.4.3 `ScenarioEnv` (`SCENARIO_ENV_CONFIG`, `BaseVe
 reward, a cost or a verdict computed here means what ScenarioEnv's means. This module must never
 import MetaDrive or read the environment.
 
-Ego vehicle: MetaDrive's `DefaultVehicle` drives a Bullet raycast vehicle; we drive a kinematic
-bicycle referenced at the box centre (MetaDrive's chassis centre), with the action mapped so that
-its step response matches the DefaultVehicle's, measured in MetaDrive 0.4.3 (ScenarioEnv, no
-traffic, flat ground; engine/brake forces are drawn per vehicle from BoxSpace(750, 850) N and
-BoxSpace(80, 180) N·s, we use the means):
+Ego vehicle: MetaDrive's `DefaultVehicle` is a Bullet raycast vehicle, and so is ours by default
+(`dynamics="raycast"`, `RaycastVehicle`: Bullet's suspension, friction-circle and impulse code on flat
+ground, batched in `sim/vehicle.py`; it reproduces MetaDrive's recorded step, ramp and random-action
+responses within 0.11 m after 3 s and its yaw-rate response within 1 %, where the kinematic model is off
+by up to 18 m and a factor 0.26–2.1: `benchmarks/bench_vehicle.py`, probe data recorded by
+`benchmarks/metadrive/vehicle_probe.py grid` on 2026-12-16). `dynamics="kinematic"` keeps the earlier
+kinematic bicycle (`VehicleLimits`), referenced at the box centre, with the action mapped so that its
+straight-line step response matches the DefaultVehicle's (engine/brake forces are drawn per vehicle
+from BoxSpace(750, 850) N and BoxSpace(80, 180) N·s; both models use the means). The kinematic mapping
+also serves the expert's self-forecast and the controllers' inverse dynamics:
 
-| quantity     | MetaDrive source                     | measured (MetaDrive 0.4.3)           | ours (default)          |
+| quantity     | MetaDrive source                     | measured (MetaDrive 0.4.3)           | kinematic model         |
 |--------------|--------------------------------------|--------------------------------------|-------------------------|
 | action       | [steering, throttle_brake], clipped  | —                                    | same order, clipped     |
 | steering     | steering × max_steering (40 deg)     | κ = 0.055, 0.137, 0.27 1/m at        | δ = 40 deg × steering;  |
@@ -27,8 +32,10 @@ BoxSpace(80, 180) N·s, we use the means):
 | box          | DEFAULT_LENGTH/WIDTH 4.515 × 1.852   | env.agent.LENGTH/WIDTH 4.515/1.852   | ego_box "metadrive";    |
 |              | m (the SDC's logged box is unused)   | in ScenarioEnv on every file         | "log": the SDC's box    |
 
-Not modelled: steering scrub (MetaDrive loses speed in hard turns), the 0.1–0.2 s yaw-rate
-build-up, reversing (ScenarioEnv's `enable_reverse` is False) and suspension pitch.
+The kinematic model has no steering scrub (MetaDrive loses speed in hard turns), no yaw-rate
+build-up, no sideslip and no load transfer; the raycast model has all four. Neither reverses
+(ScenarioEnv's `enable_reverse` is False). After a contact with a vehicle the ego is blocked and pushed
+(`contact_response`, `sim/contact_response.py`).
 """
 
 from __future__ import annotations

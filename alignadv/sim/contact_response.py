@@ -16,9 +16,11 @@ on the ego alone, against the vehicle it overlaps most:
    Bullet's product of the two bodies' 0.5) change the ego's velocity and yaw rate;
 4. the ego is moved out of the overlap along n (depth + 1 cm), its reported pose and its chassis alike.
 
-The crash still counts (the caller keeps the pre-response crash flags). Pedestrians, cyclists and objects
-do not block the ego (MetaDrive's ego drives through them in the recorded cases). `SimConfig.contact_response`
-False restores the earlier behaviour (the ego passes through). Pure function of its arguments.
+The crash still counts: the caller detects contacts (`contacts.agent_contacts`) before the response and
+keeps those flags; only rows that hit a vehicle are looked at, so the response costs nothing on other
+steps. Pedestrians, cyclists and objects do not block the ego (MetaDrive's ego drives through them in
+the recorded cases). `SimConfig.contact_response` False restores the earlier behaviour (the ego passes
+through). Pure function of its arguments.
 """
 
 from __future__ import annotations
@@ -65,17 +67,22 @@ def respond(
     motion: EgoMotion,
     d: tuple[NDArray, NDArray, NDArray],
     config: SimConfig,
-) -> tuple[EgoMotion, NDArray[np.bool_], NDArray[np.int32]]:
-    """(motion after the response, rows that overlapped a vehicle, the slot of that vehicle or -1) [B]."""
-    nb, n = present.shape
+    crashed: NDArray[np.bool_],
+) -> EgoMotion:
+    """The motion after the response of the rows `crashed` [B] (those that overlap a vehicle: `contacts`'
+    crash_vehicle); other rows are returned unchanged."""
+    n = present.shape[1]
     dx, dy, d2 = d
-    reach = np.hypot(ego.half[:, 0], ego.half[:, 1])[:, None] + frame.radius
-    idx = np.flatnonzero(present & (frame.type == VEHICLE) & (d2 < reach * reach))
-    hit = np.zeros(nb, bool)
-    slot = np.full(nb, -1, np.int32)
+    rows_in = np.flatnonzero(crashed)
+    if not len(rows_in):
+        return motion
+    reach = np.hypot(ego.half[rows_in, 0], ego.half[rows_in, 1])[:, None] + frame.radius[rows_in]
+    near = present[rows_in] & (frame.type[rows_in] == VEHICLE) & (d2[rows_in] < reach * reach)
+    sub_b, m = np.nonzero(near)
+    b = rows_in[sub_b]
+    idx = b * n + m
     if not len(idx):
-        return motion, hit, slot
-    b, m = idx // n, idx % n
+        return motion
     delta = -np.stack([np.take(dx, idx), np.take(dy, idx)], -1).astype(np.float64)  # other -> ego
     u1, w1 = _axes(ego.cs[b, 0].astype(np.float64), ego.cs[b, 1].astype(np.float64))
     h2 = np.take(frame.heading, idx).astype(np.float64)
@@ -93,13 +100,12 @@ def respond(
     depth = overlap[np.arange(len(idx)), k]
     inside = depth > 0
     if not inside.any():
-        return motion, hit, slot
+        return motion
     # per environment, the deepest overlapping vehicle
     order = np.lexsort((-depth, b))
     order = order[inside[order]]
     rows, first = np.unique(b[order], return_index=True)
     pick = order[first]
-    hit[rows], slot[rows] = True, m[pick].astype(np.int32)
     axis = axes[pick, k[pick]]
     sign = np.sign(np.sum(delta[pick] * axis, -1))
     normal = axis * np.where(sign == 0, 1.0, sign)[:, None]
@@ -110,8 +116,8 @@ def respond(
     ego_tip = ego_corners[np.arange(len(rows)), np.argmin(np.sum(ego_corners * normal[:, None], -1), 1)]
     other_tip = other_corners[np.arange(len(rows)), np.argmax(np.sum(other_corners * normal[:, None], -1), 1)]
     point = np.where((k[pick] >= 2)[:, None], ego_tip, other_tip)
-    return _impulse(motion, rows, point - ego_c, normal, depth[pick], np.take(frame.vel.reshape(-1, 2), idx[pick], 0),
-                    config), hit, slot  # fmt: skip
+    other_velocity = np.take(frame.vel.reshape(-1, 2), idx[pick], 0)
+    return _impulse(motion, rows, point - ego_c, normal, depth[pick], other_velocity, config)
 
 
 def _impulse(

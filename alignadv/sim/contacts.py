@@ -163,6 +163,10 @@ def _min_ttc(frame: AgentFrame, ego: Ego, config: SimConfig, p: _Pairs) -> NDArr
     return ttc
 
 
+AgentContacts = tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_], NDArray[np.int32], NDArray[np.float32]]
+"""(crash_vehicle, crash_human, crash_object, first collided slot or -1, min TTC) [B] each."""
+
+
 def agent_contacts(
     frame: AgentFrame,
     present: NDArray[np.bool_],
@@ -171,7 +175,7 @@ def agent_contacts(
     dx: NDArray[np.float32],
     dy: NDArray[np.float32],
     d2: NDArray[np.float32],
-) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_], NDArray[np.int32], NDArray[np.float32]]:
+) -> AgentContacts:
     """Ego vs present agents on one compacted list of near pairs: crash flags, first collided slot, min TTC."""
     nb, n = present.shape
     reach = np.hypot(ego.half[:, 0], ego.half[:, 1])[:, None] + frame.radius
@@ -224,9 +228,14 @@ def contacts(
     dx: NDArray[np.float32],
     dy: NDArray[np.float32],
     d2: NDArray[np.float32],
+    agents: AgentContacts | None = None,
 ) -> Contacts:
-    """Ego box vs present agents (crashes, TTC) and vs boundary segments (lines, edges)."""
-    cv, ch, co, collided, ttc = agent_contacts(frame, present, ego, config, dx, dy, d2)
+    """Ego box vs present agents (crashes, TTC) and vs boundary segments (lines, edges).
+
+    `agents`: the agent half already computed (`agent_contacts`, e.g. before the contact response moved the ego)."""
+    if agents is None:
+        agents = agent_contacts(frame, present, ego, config, dx, dy, d2)
+    cv, ch, co, collided, ttc = agents
     nb = len(rows)
     on_white = on_yellow = on_edge = np.zeros(nb, dtype=bool)
     if config.on_lane_line_check or config.out_of_road_on_road_edge:

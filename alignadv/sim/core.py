@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from dataclasses import replace as dataclass_replace
 from typing import Any
 
 import numpy as np
@@ -27,7 +26,16 @@ from numpy.typing import NDArray
 from alignadv.sim.batch import AgentFrame, ScenarioBatch, agents_at
 from alignadv.sim.config import SimConfig, replay_config
 from alignadv.sim.contact_response import respond
-from alignadv.sim.contacts import Contacts, Ego, contacts, ego_half_extent, eligible_agents, presence
+from alignadv.sim.contacts import (
+    AgentContacts,
+    Contacts,
+    Ego,
+    agent_contacts,
+    contacts,
+    ego_half_extent,
+    eligible_agents,
+    presence,
+)
 from alignadv.sim.dynamics import EgoMotion, advance, spawn
 from alignadv.sim.reward import step_cost, step_reward
 from alignadv.sim.route import Localization, localize
@@ -187,13 +195,12 @@ def _evaluate(batch: ScenarioBatch, state: SimState, motion: EgoMotion, config: 
     frame = agents_at(batch, rows, t1, state.identity_rows)
     d = offsets(frame, motion.xy)
     present = presence(frame, state.present, state.eligible, ego, config, *d) & (state.t + 1 <= last)[:, None]
-    forced = None
-    if config.contact_response:
-        motion, hit, slot = respond(frame, present, ego, motion, d, config)
-        if hit.any():  # the pushed ego: its box, offsets and route position move with it
-            ego, d, forced = moved_ego(batch, rows, motion, config), offsets(frame, motion.xy), (hit, slot)
+    agents = agent_contacts(frame, present, ego, config, *d)
+    if config.contact_response and agents[0].any():  # the pushed ego: its box, offsets and route position move
+        motion = respond(frame, present, ego, motion, d, config, agents[0])
+        ego, d = moved_ego(batch, rows, motion, config), offsets(frame, motion.xy)
     loc = localize(batch.route, motion.xy, rows)
-    return outcome(batch, rows, t1, motion, frame, present, ego, d, loc, state.route_long, config, forced)
+    return outcome(batch, rows, t1, motion, frame, present, ego, d, loc, state.route_long, config, agents)
 
 
 def moved_ego(batch: ScenarioBatch, rows: NDArray[np.int32], motion: EgoMotion, config: SimConfig) -> Ego:
@@ -220,16 +227,12 @@ def outcome(
     loc: Localization,
     long_prev: NDArray[np.float32],
     config: SimConfig,
-    forced: tuple[NDArray[np.bool_], NDArray[np.int32]] | None = None,
+    agents: AgentContacts | None = None,
 ) -> Outcome:
     """Contacts, events, reward and cost of the moved ego among the `present` agents of `frame` (any rows, any
-    frames: `sim.decoupled` evaluates many steps of many environments in one call). `forced` = (rows that hit a
-    vehicle before the contact response pushed them out, that vehicle's slot): their crash still counts."""
-    c = contacts(batch, rows, frame, present, ego, config, *d)
-    if forced is not None:
-        hit, slot = forced
-        collided = np.where(c.collided >= 0, c.collided, slot).astype(np.int32)
-        c = dataclass_replace(c, crash_vehicle=c.crash_vehicle | hit, collided=collided)
+    frames: `sim.decoupled` evaluates many steps of many environments in one call). `agents`: the agent contacts
+    found before the contact response pushed the ego out (their crashes count); computed here if None."""
+    c = contacts(batch, rows, frame, present, ego, config, *d, agents=agents)
     ev = _events(batch, rows, loc, c, t1, config)
     on_line = (c.on_white | c.on_yellow) & config.on_lane_line_check
     terms = step_reward(

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from alignadv.sim.batch import AgentFrame, ScenarioBatch, agents_at
 from alignadv.sim.config import SimConfig
 from alignadv.sim.contact_response import respond
-from alignadv.sim.contacts import VEHICLE, Ego, in_spawn_box
+from alignadv.sim.contacts import VEHICLE, Ego, agent_contacts, in_spawn_box
 from alignadv.sim.core import Policy, moved_ego, offsets, outcome, reset
 from alignadv.sim.dynamics import EgoMotion, advance
 from alignadv.sim.route import Localization, localize
@@ -186,16 +186,14 @@ def _fold(
     d = offsets(frame, motion.xy)
     present = _presence(frame, state, ego, config, d, (t_prev.reshape(-1) + 1 <= last_w), w)
     long_prev = np.concatenate([state.route_long, loc.long[:-b]]) if w > 1 else state.route_long
-    forced = None
-    if config.contact_response:  # as core.step; a row that hits a vehicle ends there (crash_vehicle_done)
-        motion, hit, slot = respond(frame, present, ego, motion, d, config)
-        if hit.any():
-            ego, d, forced = moved_ego(batch, rows_w, motion, config), offsets(frame, motion.xy), (hit, slot)
-            moved = localize(batch.route, motion.xy[hit], rows_w[hit])
-            loc = Localization(
-                *(_put(getattr(loc, f), hit, getattr(moved, f)) for f in Localization.__dataclass_fields__)
-            )
-    o = outcome(batch, rows_w, t1, motion, frame, present, ego, d, loc, long_prev, config, forced)
+    agents = agent_contacts(frame, present, ego, config, *d)
+    hit = agents[0]
+    if config.contact_response and hit.any():  # as core.step; a row that hits a vehicle ends there
+        motion = respond(frame, present, ego, motion, d, config, hit)
+        ego, d = moved_ego(batch, rows_w, motion, config), offsets(frame, motion.xy)
+        moved = localize(batch.route, motion.xy[hit], rows_w[hit])
+        loc = Localization(*(_put(getattr(loc, f), hit, getattr(moved, f)) for f in Localization.__dataclass_fields__))
+    o = outcome(batch, rows_w, t1, motion, frame, present, ego, d, loc, long_prev, config, agents)
     return fold_states(state, o.values(), w)
 
 
