@@ -102,7 +102,7 @@ def step(
     return out, pose[:, 0:2].copy(), pose[:, 2].copy(), speed, pose[:, 3:5].copy()
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _impulse(vx, vy, vz, wx, wy, wz, inv_mass, jx, jy, jz, rx, ry, rz, i00, i01, i02, i11, i12, i22):
     """Bullet's `applyImpulse` (J at lever arm r): v + J / m, ω + I_world⁻¹ (r × J)."""
     tx, ty, tz = ry * jz - rz * jy, rz * jx - rx * jz, rx * jy - ry * jx
@@ -116,7 +116,7 @@ def _impulse(vx, vy, vz, wx, wy, wz, inv_mass, jx, jy, jz, rx, ry, rz, i00, i01,
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _denominator(inv_mass, rx, ry, rz, nx, ny, i00, i01, i02, i11, i12, i22):
     """1/m + (r × n)ᵀ I_world⁻¹ (r × n) for a horizontal unit n: the inverse effective mass along n at r."""
     cx, cy, cz = -rz * ny, rz * nx, rx * ny - ry * nx
@@ -124,7 +124,7 @@ def _denominator(inv_mass, rx, ry, rz, nx, ny, i00, i01, i02, i11, i12, i22):
     return inv_mass + cx * tx + cy * ty + cz * tz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")  # no zero-division checks: every divisor is guarded or positive
 def _row(chassis, b, steer_action, throttle, p, out, pose, work):
     """One vehicle through `p.substeps` physics steps (module docstring, steps 1–4); `work` [48] is scratch."""
     px, py, pz = float(chassis[b, 0]), float(chassis[b, 1]), float(chassis[b, 2])
@@ -287,7 +287,7 @@ def _row(chassis, b, steer_action, throttle, p, out, pose, work):
     pose[b, 4] = vy
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _step_serial(chassis, action, p, out, pose, work):
     for b in range(chassis.shape[0]):
         _row(chassis, b, action[b, 0], action[b, 1], p, out, pose, work[b])
