@@ -93,7 +93,7 @@ def our_observations(s: Scenario, dump: dict[str, np.ndarray], cfg: ObservationC
         last_action=dump["last_action"].astype(np.float32)
         if "last_action" in dump
         else np.zeros((steps, 2), np.float32),
-        prev_heading=dump["prev_heading"].astype(np.float32) if "prev_heading" in dump else heading,
+        prev_heading=dump["prev_heading"].astype(np.float32) if bool(dump.get("driven", False)) else heading,
         long=loc.long,
         lat=loc.lat,
     )

@@ -107,6 +107,11 @@ def dump_episode(env: Any, seed: int, cap: int | None, policy: Any = None) -> di
         done = bool(term or trunc)
         step += 1
     arrays = {k: np.asarray(v) for k, v in out.items()}
+    # replaying, MetaDrive places the ego with set_heading_theta, which resets last_heading_dir: its yaw-rate
+    # entry is then 0, i.e. the observation was taken with prev_heading = heading
+    arrays["driven"] = np.asarray(policy is not None)
+    if policy is None:
+        arrays["prev_heading"] = arrays["ego_heading"].copy()
     arrays.update({k: np.asarray(v) for k, v in rows.items()})
     arrays["offset_xy"] = offset
     arrays["scenario_id"] = np.asarray(str(dm.current_scenario_id))
