@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from alignadv.expert.config import ExpertConfig
 from alignadv.scenario.types import RED_STATES, Scenario
 from alignadv.sim.batch import ScenarioBatch
-from alignadv.sim.route import _ROW_SPAN_M, Route, localize
+from alignadv.sim.route import ROW_SPAN_M, Route, localize
 
 F32 = np.float32
 
@@ -32,7 +32,7 @@ def route_points(
     """
     rows = np.asarray(rows, dtype=np.intp)
     nseg = route.seg_len.shape[1]
-    key = rows[:, None] * _ROW_SPAN_M + np.asarray(s, dtype=np.float64)
+    key = rows[:, None] * ROW_SPAN_M + np.asarray(s, dtype=np.float64)
     idx = np.searchsorted(route.flat_end, key.reshape(-1), side="right").reshape(key.shape) - rows[:, None] * nseg
     idx = np.clip(idx, 0, np.maximum(route.count[rows].astype(np.intp) - 2, 0)[:, None])
     r = rows[:, None]

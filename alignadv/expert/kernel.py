@@ -16,108 +16,50 @@ but the `out_*` arrays.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
 
 from alignadv.sim.kernels import segment_at
 
-# indices into the float parameter vector (`pack_params`)
-(
-    P_DT,
-    P_HORIZON,
-    P_STRIDE,
-    P_BOX_MARGIN,
-    P_PERCEPTION,
-    P_FLOW_Q,
-    P_PACE_LEAD,
-    P_V_MAX,
-    P_CURVE_LOOK,
-    P_CURVE_SPACING,
-    P_CURVE_COS,
-    P_INTERSECTION,
-    P_LIGHT_LOOK,
-    P_STOP_MARGIN,
-    P_STOP_DECEL,
-    P_MAX_STOP_DECEL,
-    P_REAR_CLOSING,
-    P_EMERGENCY,
-    P_LONG_KP,
-    P_LONG_KI,
-    P_LONG_ILIM,
-    P_LAT_KP,
-    P_LAT_KI,
-    P_LAT_KD,
-    P_LAT_ILIM,
-    P_LOOK_TIME,
-    P_MIN_LOOK,
-    P_MAX_BRAKE,
-    P_MD_LENGTH,
-    P_MD_WIDTH,
-    P_MAX_ACCEL,
-    P_BRAKE_GAIN,
-    P_MAX_SPEED,
-    P_MAX_STEER,
-    P_WHEELBASE,
-    P_REAR,
-    P_SPAN,
-    N_PARAMS,
-) = range(38)
-
 VEHICLE = 1  # AgentType.VEHICLE (checked in pack_params)
 NO_HIT = np.iinfo(np.int32).max
 
+SIM_FIELDS = (
+    "dt", "md_length", "md_width", "max_accel", "brake_gain", "max_speed", "max_steer", "wheelbase", "rear", "span",
+)  # fmt: skip
+"""The kernel's simulator constants (from SimConfig, `pack_params`), next to every scalar ExpertConfig field."""
 
-def pack_params(config, sim) -> np.ndarray:
-    """float64[N_PARAMS] of an ExpertConfig and a SimConfig (the kernel's only constants)."""
+
+def _expert_fields() -> tuple[str, ...]:
+    from dataclasses import fields
+
+    from alignadv.expert.config import ExpertConfig
+
+    default = ExpertConfig()
+    return tuple(f.name for f in fields(ExpertConfig) if isinstance(getattr(default, f.name), int | float))
+
+
+KernelParams = namedtuple("KernelParams", _expert_fields() + SIM_FIELDS)  # type: ignore[misc]
+"""The kernel's constants by name (numba reads namedtuples natively): generated from ExpertConfig, so a new
+scalar field reaches the kernel without an index table (tests/unit/expert/test_kernel.py checks the mapping)."""
+
+
+def pack_params(config, sim) -> tuple[float, ...]:
+    """KernelParams of an ExpertConfig and a SimConfig, all floats (the kernel's only constants)."""
     from alignadv.scenario.types import AgentType
-    from alignadv.sim.route import _ROW_SPAN_M
+    from alignadv.sim.route import ROW_SPAN_M
 
     assert int(AgentType.VEHICLE) == VEHICLE
     v = sim.vehicle
-    p = np.zeros(N_PARAMS, np.float64)
-    values = {
-        P_DT: sim.dt,
-        P_HORIZON: config.horizon,
-        P_STRIDE: config.check_stride,
-        P_BOX_MARGIN: config.box_margin,
-        P_PERCEPTION: config.perception_radius,
-        P_FLOW_Q: config.flow_percentile,
-        P_PACE_LEAD: config.pace_lead,
-        P_V_MAX: config.v_max,
-        P_CURVE_LOOK: config.curve_lookahead,
-        P_CURVE_SPACING: config.curve_spacing,
-        P_CURVE_COS: config.curve_cos,
-        P_INTERSECTION: config.intersection_speed,
-        P_LIGHT_LOOK: config.light_lookahead,
-        P_STOP_MARGIN: config.stop_margin,
-        P_STOP_DECEL: config.stop_deceleration,
-        P_MAX_STOP_DECEL: config.max_stop_deceleration,
-        P_REAR_CLOSING: config.rear_closing_speed,
-        P_EMERGENCY: config.emergency_time,
-        P_LONG_KP: config.long_kp,
-        P_LONG_KI: config.long_ki,
-        P_LONG_ILIM: config.long_integral_limit,
-        P_LAT_KP: config.lat_kp,
-        P_LAT_KI: config.lat_ki,
-        P_LAT_KD: config.lat_kd,
-        P_LAT_ILIM: config.lat_integral_limit,
-        P_LOOK_TIME: config.lookahead_time,
-        P_MIN_LOOK: config.min_lookahead,
-        P_MAX_BRAKE: config.max_brake,
-        P_MD_LENGTH: v.metadrive_length,
-        P_MD_WIDTH: v.metadrive_width,
-        P_MAX_ACCEL: v.max_acceleration,
-        P_BRAKE_GAIN: v.brake_gain,
-        P_MAX_SPEED: v.max_speed,
-        P_MAX_STEER: v.max_steering,
-        P_WHEELBASE: v.wheelbase,
-        P_REAR: v.rear_to_center,
-        P_SPAN: _ROW_SPAN_M,
-    }
-    for k, x in values.items():
-        p[k] = float(x)
-    return p
+    values = {name: float(getattr(config, name)) for name in KernelParams._fields if name not in SIM_FIELDS}
+    values.update(
+        dt=sim.dt, md_length=v.metadrive_length, md_width=v.metadrive_width, max_accel=v.max_acceleration,
+        brake_gain=v.brake_gain, max_speed=v.max_speed, max_steer=v.max_steering, wheelbase=v.wheelbase,
+        rear=v.rear_to_center, span=ROW_SPAN_M,
+    )  # fmt: skip
+    return KernelParams(**{k: float(x) for k, x in values.items()})
 
 
 @njit(cache=True, inline="always")
@@ -193,16 +135,16 @@ def _threat(
     p,
 ):
     """(first check with an overlap or NO_HIT, agent slot or −1) of one ego profile (forecast.detect_threats)."""
-    stride = int(p[P_STRIDE])
-    checks = int(p[P_HORIZON]) // stride
+    stride = int(p.check_stride)
+    checks = int(p.horizon) // stride
     n = agent_valid.shape[2]
     ego_r = math.hypot(hl, hw)
     best, who = NO_HIT, -1
     for c in range(checks):
         if c >= best:
             break
-        tau = (c + 1) * stride * p[P_DT]
-        fx, fy, fh = _arc(x, y, heading, v, kappa, a, tau, p[P_MAX_SPEED])
+        tau = (c + 1) * stride * p.dt
+        fx, fy, fh = _arc(x, y, heading, v, kappa, a, tau, p.max_speed)
         ce, se = math.cos(fh), math.sin(fh)
         step = t + (c + 1) * stride
         if step > last:
@@ -280,13 +222,13 @@ def _decide(
 ):
     """π_expert for every environment b (module docstring); writes out_action [B, 2], out_target, out_mode."""
     nseg = seg_cum.shape[1]
-    dt = p[P_DT]
-    stride = int(p[P_STRIDE])
-    lead = int(round(p[P_PACE_LEAD] / dt))  # noqa: RUF046
-    n_curve = int(math.floor((p[P_CURVE_LOOK] + 1e-3) / p[P_CURVE_SPACING])) + 1  # noqa: RUF046
-    hl = 0.5 * p[P_MD_LENGTH] + p[P_BOX_MARGIN]
-    hw = 0.5 * p[P_MD_WIDTH] + p[P_BOX_MARGIN]
-    ratio = p[P_REAR] / p[P_WHEELBASE]
+    dt = p.dt
+    stride = int(p.check_stride)
+    lead = int(round(p.pace_lead / dt))  # noqa: RUF046
+    n_curve = int(math.floor((p.curve_lookahead + 1e-3) / p.curve_spacing)) + 1  # noqa: RUF046
+    hl = 0.5 * p.md_length + p.box_margin
+    hw = 0.5 * p.md_width + p.box_margin
+    ratio = p.rear / p.wheelbase
     for b in prange(len(rows)):
         rw = rows[b]
         last = last_frame[rw]
@@ -296,16 +238,16 @@ def _decide(
         if steps[b] == 0:
             speed_int[b], heading_int[b], last_alpha[b], stopping[b] = 0.0, 0.0, 0.0, False
         # ---- threats: keep-speed and full-throttle forecasts at the current curvature
-        tan_d = math.tan(steering[b] * p[P_MAX_STEER])
+        tan_d = math.tan(steering[b] * p.max_steer)
         tan_b = ratio * tan_d
-        kappa = tan_d / (p[P_WHEELBASE] * math.sqrt(1.0 + tan_b * tan_b))
+        kappa = tan_d / (p.wheelbase * math.sqrt(1.0 + tan_b * tan_b))
         elig = eligible[b]
         first0, agent0 = _threat(
             rw, tb, last, x, y, h, v, kappa, 0.0, elig,
             agent_xy, agent_heading, agent_valid, agent_half, agent_radius, hl, hw, p,
         )  # fmt: skip
         brake = evade = False
-        if first0 != NO_HIT and (first0 + 1) * stride * dt <= p[P_EMERGENCY]:
+        if first0 != NO_HIT and (first0 + 1) * stride * dt <= p.emergency_time:
             m = agent0
             cs, sn = math.cos(h), math.sin(h)
             x_rel = (agent_xy[rw, f0, m, 0] - x) * cs + (agent_xy[rw, f0, m, 1] - y) * sn
@@ -313,37 +255,37 @@ def _decide(
             vx = (agent_xy[rw, ahead, m, 0] - agent_xy[rw, f0, m, 0]) / (stride * dt)
             vy = (agent_xy[rw, ahead, m, 1] - agent_xy[rw, f0, m, 1]) / (stride * dt)
             v_rel = vx * cs + vy * sn - v
-            rear = agent_valid[rw, f0, m] and x_rel < -hl and v_rel > p[P_REAR_CLOSING]
+            rear = agent_valid[rw, f0, m] and x_rel < -hl and v_rel > p.rear_closing_speed
             brake = not rear
             if rear:  # is the path ahead clear under full throttle (nobody, or only the same rear agent)?
                 first1, agent1 = _threat(
-                    rw, tb, last, x, y, h, v, kappa, p[P_MAX_ACCEL], elig,
+                    rw, tb, last, x, y, h, v, kappa, p.max_accel, elig,
                     agent_xy, agent_heading, agent_valid, agent_half, agent_radius, hl, hw, p,
                 )  # fmt: skip
                 evade = first1 == NO_HIT or agent1 == agent0
         # ---- red light ahead on the route
         red = math.inf
         for s in range(light_long.shape[1]):
-            gap = light_long[rw, s] - route_long[b] - 0.5 * p[P_MD_LENGTH] - p[P_STOP_MARGIN]
-            if not light_red[rw, tb, s] or not (gap > -p[P_STOP_MARGIN]) or not (gap < p[P_LIGHT_LOOK]):
+            gap = light_long[rw, s] - route_long[b] - 0.5 * p.md_length - p.stop_margin
+            if not light_red[rw, tb, s] or not (gap > -p.stop_margin) or not (gap < p.light_lookahead):
                 continue
-            if v * v / (2.0 * max(gap, 1e-3)) <= p[P_MAX_STOP_DECEL] or stopping[b]:
-                red = min(red, math.sqrt(2.0 * p[P_STOP_DECEL] * max(gap, 0.0)))
+            if v * v / (2.0 * max(gap, 1e-3)) <= p.max_stop_deceleration or stopping[b]:
+                red = min(red, math.sqrt(2.0 * p.stop_deceleration * max(gap, 0.0)))
         stopping[b] = red < math.inf
         # ---- reference speed: max(v_dyn, v_pace), the intersection limit, v_max
         buf = np.empty(agent_valid.shape[2], np.float64)
         v_dyn = _flow_speed(
-            rw, f0, x, y, agent_xy, agent_vel, agent_valid, agent_type, p[P_PERCEPTION], p[P_FLOW_Q], buf
+            rw, f0, x, y, agent_xy, agent_vel, agent_valid, agent_type, p.perception_radius, p.flow_percentile, buf
         )
         future = min(tb + lead, last)
-        v_pace = max(log_long[rw, future] - route_long[b], 0.0) / p[P_PACE_LEAD]
+        v_pace = max(log_long[rw, future] - route_long[b], 0.0) / p.pace_lead
         v_ref = v_pace if math.isnan(v_dyn) else max(v_dyn, v_pace)
         px0 = py0 = dx0 = dy0 = 0.0
         turn = False
         for j in range(n_curve):
             qx, qy, _ = _route_point(
                 rw,
-                route_long[b] + j * p[P_CURVE_SPACING],
+                route_long[b] + j * p.curve_spacing,
                 seg_start,
                 seg_dir,
                 seg_cum,
@@ -351,21 +293,21 @@ def _decide(
                 route_count,
                 flat_end,
                 nseg,
-                p[P_SPAN],
+                p.span,
             )
             if j > 0:
                 ddx, ddy = qx - px0, qy - py0
                 norm = max(math.hypot(ddx, ddy), 1e-6)
                 ddx, ddy = ddx / norm, ddy / norm
-                if j > 1 and ddx * dx0 + ddy * dy0 < p[P_CURVE_COS]:
+                if j > 1 and ddx * dx0 + ddy * dy0 < p.curve_cos:
                     turn = True
                 dx0, dy0 = ddx, ddy
             px0, py0 = qx, qy
         if turn:
-            v_ref = min(v_ref, p[P_INTERSECTION])
-        target = min(min(v_ref, p[P_V_MAX]), red)
+            v_ref = min(v_ref, p.intersection_speed)
+        target = min(min(v_ref, p.v_max), red)
         if evade:
-            target, mode = p[P_V_MAX], 2
+            target, mode = p.v_max, 2
         elif brake:
             target, mode = 0.0, 1
         else:
@@ -373,33 +315,33 @@ def _decide(
         out_target[b], out_mode[b] = target, mode
         # ---- longitudinal PID -> acceleration
         err = target - v
-        speed_int[b] = min(max(speed_int[b] + err * dt, -p[P_LONG_ILIM]), p[P_LONG_ILIM])
-        accel = p[P_LONG_KP] * err + p[P_LONG_KI] * speed_int[b]
+        speed_int[b] = min(max(speed_int[b] + err * dt, -p.long_integral_limit), p.long_integral_limit)
+        accel = p.long_kp * err + p.long_ki * speed_int[b]
         if target <= 0.05:
             accel = min(accel, -1.0)
-        accel = min(max(accel, -p[P_MAX_BRAKE]), p[P_MAX_ACCEL])
+        accel = min(max(accel, -p.max_brake), p.max_accel)
         # ---- lateral PID on the heading error to the look-ahead point -> steering
-        look = max(p[P_MIN_LOOK], v * p[P_LOOK_TIME])
+        look = max(p.min_lookahead, v * p.lookahead_time)
         qx, qy, _ = _route_point(
-            rw, route_long[b] + look, seg_start, seg_dir, seg_cum, seg_heading, route_count, flat_end, nseg, p[P_SPAN]
+            rw, route_long[b] + look, seg_start, seg_dir, seg_cum, seg_heading, route_count, flat_end, nseg, p.span
         )
         rx, ry = qx - x, qy - y
         dist = max(math.hypot(rx, ry), 1.0)
         alpha = _wrap(math.atan2(ry, rx) - h)
-        heading_int[b] = min(max(heading_int[b] + alpha * dt, -p[P_LAT_ILIM]), p[P_LAT_ILIM])
+        heading_int[b] = min(max(heading_int[b] + alpha * dt, -p.lat_integral_limit), p.lat_integral_limit)
         d_alpha = 0.0 if steps[b] == 0 else (alpha - last_alpha[b]) / dt
         last_alpha[b] = alpha
-        k_cmd = p[P_LAT_KP] * 2.0 * math.sin(alpha) / dist
-        lr_k = min(max(p[P_REAR] * k_cmd, -0.99), 0.99)
-        steer = math.atan(k_cmd * p[P_WHEELBASE] / math.sqrt(1.0 - lr_k * lr_k)) / p[P_MAX_STEER]
+        k_cmd = p.lat_kp * 2.0 * math.sin(alpha) / dist
+        lr_k = min(max(p.rear * k_cmd, -0.99), 0.99)
+        steer = math.atan(k_cmd * p.wheelbase / math.sqrt(1.0 - lr_k * lr_k)) / p.max_steer
         steer = min(max(steer, -1.0), 1.0)
-        steer += (p[P_LAT_KI] * heading_int[b] + p[P_LAT_KD] * d_alpha) / p[P_MAX_STEER]
+        steer += (p.lat_ki * heading_int[b] + p.lat_kd * d_alpha) / p.max_steer
         out_action[b, 0] = min(max(steer, -1.0), 1.0)
         # throttle_for_acceleration
         if accel >= 0:
-            out_action[b, 1] = min(max(accel / p[P_MAX_ACCEL], 1e-6), 1.0)
+            out_action[b, 1] = min(max(accel / p.max_accel, 1e-6), 1.0)
         else:
-            out_action[b, 1] = min(max(accel / p[P_BRAKE_GAIN], -1.0), -1e-7)
+            out_action[b, 1] = min(max(accel / p.brake_gain, -1.0), -1e-7)
 
 
 decide = njit(cache=True)(_decide)

@@ -40,7 +40,7 @@ STATIC_SEGMENT_M = 0.1
 """Length of MetaDrive's fake segment (along +x) for a path without any segment (m)."""
 CHECKPOINT_SPACING_M = 2.0
 """TrajectoryNavigation.DISCRETE_LEN: navigation checkpoints every 2 m along the line."""
-_ROW_SPAN_M = float(2**16)
+ROW_SPAN_M = float(2**16)
 """Row offset (m) that makes the per-row arclengths one sorted float64 array (routes are < 65 km)."""
 MIN_LENGTH_GUARD_M = 1e-6
 """Divisor floor for rc_raw (m); MetaDrive's own shortest segment, so it never changes a value."""
@@ -167,15 +167,15 @@ class Route:
             seg_mask=seg_mask,
             checkpoints=cps.astype(F32),
             num_checkpoints=np.array([len(m) for m in marks], dtype=np.int32),
-            flat_end=(seg_end + np.arange(b)[:, None] * _ROW_SPAN_M).reshape(-1),
+            flat_end=(seg_end + np.arange(b)[:, None] * ROW_SPAN_M).reshape(-1),
         )
 
     def take(self, rows: NDArray[np.integer]) -> Route:
         """The routes of `rows` (a gather along B, rows renumbered)."""
         rows = np.asarray(rows)
         values = {k: getattr(self, k)[rows] for k in self.__dataclass_fields__ if k != "flat_end"}
-        seg_end = self.flat_end.reshape(len(self.count), -1)[rows] - rows[:, None] * _ROW_SPAN_M
-        values["flat_end"] = (seg_end + np.arange(len(rows))[:, None] * _ROW_SPAN_M).reshape(-1)
+        seg_end = self.flat_end.reshape(len(self.count), -1)[rows] - rows[:, None] * ROW_SPAN_M
+        values["flat_end"] = (seg_end + np.arange(len(rows))[:, None] * ROW_SPAN_M).reshape(-1)
         return Route(**values)
 
 
@@ -204,7 +204,7 @@ def heading_at(route: Route, long: NDArray[np.float32], rows: NDArray[np.integer
     """
     rows = np.arange(len(long), dtype=np.intp) if rows is None else np.asarray(rows, dtype=np.intp)
     nseg = route.seg_len.shape[1]
-    key = rows * _ROW_SPAN_M + long.astype(np.float64)
+    key = rows * ROW_SPAN_M + long.astype(np.float64)
     idx = np.searchsorted(route.flat_end, key, side="right") - rows * nseg
     idx = np.minimum(idx, np.maximum(route.count[rows].astype(np.intp) - 2, 0))
     return route.seg_heading[rows, idx]
@@ -218,7 +218,7 @@ def localize(route: Route, xy: NDArray[np.float32], rows: NDArray[np.integer] | 
     c = np.ascontiguousarray
     kernels.localize_rows(
         c(rows), c(xy, dtype=F32), route.seg_start, route.seg_dir, route.seg_len, route.seg_cum, route.seg_mask,
-        route.seg_heading, route.count, route.length, route.flat_end, _ROW_SPAN_M, F32(MIN_LENGTH_GUARD_M),
+        route.seg_heading, route.count, route.length, route.flat_end, ROW_SPAN_M, F32(MIN_LENGTH_GUARD_M),
         long, lat, heading, rc_raw, rc,
     )  # fmt: skip
     return Localization(long=long, lat=lat, ref_heading=heading, rc_raw=rc_raw, rc=rc)

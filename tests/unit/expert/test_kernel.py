@@ -54,3 +54,25 @@ def test_parallel_kernel_equals_serial(setup: tuple[ScenarioBatch, ExpertContext
         a, b = serial(state), parallel(state)
         np.testing.assert_array_equal(a, b)
         state, _ = step(batch, state, a, sim)
+
+
+def test_kernel_params_are_every_scalar_expert_field_by_name() -> None:
+    """The kernel's constants are generated from ExpertConfig (no hand-kept index table): every scalar field
+    arrives under its own name with its value, and the simulator's constants under theirs."""
+    from dataclasses import fields
+
+    from alignadv.expert import kernel
+    from alignadv.sim.config import SimConfig
+    from alignadv.sim.route import ROW_SPAN_M
+
+    config = ExpertConfig(horizon=24, box_margin=0.4, v_max=15.0, lat_kd=0.03)
+    sim = SimConfig()
+    p = kernel.pack_params(config, sim)
+    scalar = [f.name for f in fields(ExpertConfig) if isinstance(getattr(config, f.name), int | float)]
+    assert set(scalar) <= set(p._fields) and len(p._fields) == len(scalar) + len(kernel.SIM_FIELDS)
+    for name in scalar:
+        assert getattr(p, name) == float(getattr(config, name)), name
+    v = sim.vehicle
+    assert (p.dt, p.max_accel, p.brake_gain, p.max_steer, p.span) == (
+        sim.dt, v.max_acceleration, v.brake_gain, v.max_steering, ROW_SPAN_M
+    )  # fmt: skip
