@@ -3,11 +3,12 @@
 `evaluate(scenarios, candidates)` rolls the experts out on φ'_k = φ ∪ {τ_adv^(k)} for every
 scenario i and candidate k (None = the unperturbed log) and returns `Verdicts`, arrays [B, K]:
 I_col (collision: any crash), I_rc (clipped route completion), min TTC (s) and I_solvable =
-(no collision) ∧ (RC ≥ η_rc) (paper §4.2). The ensemble (beyond the paper) counts a pair solvable
-when ANY expert solves it; the search expert therefore only runs on pairs the rule expert fails,
-and `disagreements` counts the pairs where the two experts' I_solvable differ (there the search
-expert solved what the rule expert did not; on pairs the rule expert solves the search expert is
-not run, so `search` verdicts there are copies of the rule verdicts, flagged by `search_ran`).
+(no collision) ∧ (RC ≥ η_rc) (paper §4.2). The ensemble (beyond the paper) is a list of
+`Expert`s (default: the rule expert, then the search expert) and counts a pair solvable when ANY
+expert solves it; a later expert therefore only runs on pairs no earlier one solved, and
+`disagreements` counts the pairs where a later expert's I_solvable differs from the first's (there
+it solved what the first did not; where it did not run its verdicts are copies of the first
+expert's, flagged by `search_ran` = "a later expert ran on this pair").
 Rows are processed in chunks; within a chunk every step is one batched simulator step.
 """
 
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -138,6 +140,46 @@ def _rule_runner(batch: ScenarioBatch, ctx: ExpertContext, config: ExpertConfig,
     return run_rule_expert(batch, ctx, config, sim)
 
 
+class Expert(Protocol):
+    """A privileged driver that proves pairs solvable (DESIGN.md "Interfaces"): a name, a rollout of every row of
+    a candidate batch to its final SimState, and how many pairs it takes per simulator batch relative to the
+    first expert's chunk (search experts roll out many plans per pair)."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def chunk_divisor(self) -> int: ...
+    def rollout(self, batch: ScenarioBatch, ctx: ExpertContext, config: ExpertConfig, sim: SimConfig) -> SimState: ...
+
+
+@dataclass(frozen=True)
+class RunnerExpert:
+    """An `Expert` from a rollout function (`Runner`)."""
+
+    name: str
+    runner: Runner
+    chunk_divisor: int = 1
+
+    def rollout(self, batch: ScenarioBatch, ctx: ExpertContext, config: ExpertConfig, sim: SimConfig) -> SimState:
+        return self.runner(batch, ctx, config, sim)
+
+
+RULE = RunnerExpert("rule", _rule_runner)
+"""The paper's π_expert (`rule.RuleExpert`)."""
+
+
+def search_expert() -> Expert:
+    """The plan-library search expert (`search.search_runner`, beyond the paper), 8x fewer pairs per batch."""
+    from alignadv.expert.search import search_runner
+
+    return RunnerExpert("search", search_runner, chunk_divisor=8)
+
+
+def default_experts(ensemble: bool = True) -> tuple[Expert, ...]:
+    """The rule expert, then (with `ensemble`) the search expert."""
+    return (RULE, search_expert()) if ensemble else (RULE,)
+
+
 def evaluate(
     scenarios: Sequence[Scenario],
     candidates: Candidates,
@@ -145,43 +187,50 @@ def evaluate(
     *,
     sim_config: SimConfig | None = None,
     ensemble: bool = True,
+    experts: Sequence[Expert] | None = None,
     chunk: int = 1024,
     cache: RowCache | None = None,
 ) -> Verdicts:
-    """Verdicts [B, K] for B scenarios with K candidates each (every candidates[i] has the same length K)."""
+    """Verdicts [B, K] for B scenarios with K candidates each (every candidates[i] has the same length K).
+
+    `experts` (default `default_experts(ensemble)`) is the ensemble, in order: the first runs on every pair,
+    each later one only on the pairs no earlier expert solved; a pair is solvable when any expert solves it,
+    and its other fields come from the first expert that solved it (else from the first expert).
+    """
     config, sim_config = config or ExpertConfig(), sim_config or SimConfig()
+    experts = tuple(experts) if experts is not None else default_experts(ensemble)
+    if not experts:
+        raise ValueError("evaluate needs at least one expert")
     b = len(scenarios)
     k = len(candidates[0]) if b else 0
     if any(len(c) != k for c in candidates):
         raise ValueError("every scenario needs the same number K of candidates")
     cache = cache if cache is not None else RowCache()
-    rule = _run_pairs(scenarios, candidates, _rule_runner, config, sim_config, chunk, cache)
-    experts = {"rule": rule}
-    ran = np.zeros(b * k, dtype=bool)
-    best = rule
     names = ExpertVerdicts.__dataclass_fields__
-    if ensemble:
-        from alignadv.expert.search import search_runner
-
-        ran = ~rule.solvable
-        idx = np.flatnonzero(ran)
-        search = ExpertVerdicts(*(np.array(getattr(rule, f)) for f in names))
+    first = experts[0]
+    base = _run_pairs(scenarios, candidates, first.rollout, config, sim_config, chunk, cache)
+    own: dict[str, ExpertVerdicts] = {first.name: base}
+    best = ExpertVerdicts(*(np.array(getattr(base, f)) for f in names))
+    ran = np.zeros(b * k, dtype=bool)
+    for expert in experts[1:]:
+        idx = np.flatnonzero(~best.solvable)
+        mine = ExpertVerdicts(*(np.array(getattr(base, f)) for f in names))  # copies where it did not run
         if len(idx):
             sub_s = [scenarios[int(i) // k] for i in idx]
             sub_c = [[candidates[int(i) // k][int(i) % k]] for i in idx]
-            sub = _run_pairs(sub_s, sub_c, search_runner, config, sim_config, max(1, chunk // 8), cache)
+            sub = _run_pairs(sub_s, sub_c, expert.rollout, config, sim_config, max(1, chunk // expert.chunk_divisor),
+                             cache)  # fmt: skip
             for f in names:
-                getattr(search, f)[idx] = getattr(sub, f)
-        experts["search"] = search
-        use = search.solvable & ~rule.solvable
-        best = ExpertVerdicts(*(np.where(use, getattr(search, f), getattr(rule, f)) for f in names))
-    shaped = {
-        n: ExpertVerdicts(*(getattr(e, f).reshape(b, k) for f in ExpertVerdicts.__dataclass_fields__))
-        for n, e in experts.items()
-    }
-    disagree = int(np.sum(experts["rule"].solvable != experts.get("search", rule).solvable))
+                getattr(mine, f)[idx] = getattr(sub, f)
+            solved = idx[sub.solvable]
+            for f in names:
+                getattr(best, f)[solved] = getattr(mine, f)[solved]
+            ran[idx] = True
+        own[expert.name] = mine
+    shaped = {n: ExpertVerdicts(*(getattr(e, f).reshape(b, k) for f in names)) for n, e in own.items()}
+    disagree = int(sum(np.sum(base.solvable != e.solvable) for n, e in own.items() if n != first.name))
     return Verdicts(
-        **{f: getattr(best, f).reshape(b, k) for f in ExpertVerdicts.__dataclass_fields__},
+        **{f: getattr(best, f).reshape(b, k) for f in names},
         by_expert=shaped,
         search_ran=ran.reshape(b, k),
         disagreements=disagree,

@@ -53,7 +53,8 @@ def pack_params(config, sim) -> tuple[float, ...]:
 
     assert int(AgentType.VEHICLE) == VEHICLE
     v = sim.vehicle
-    values = {name: float(getattr(config, name)) for name in KernelParams._fields if name not in SIM_FIELDS}
+    names: tuple[str, ...] = KernelParams._fields
+    values: dict[str, float] = {n: float(getattr(config, n)) for n in names if n not in SIM_FIELDS}
     values.update(
         dt=sim.dt, md_length=v.metadrive_length, md_width=v.metadrive_width, max_accel=v.max_acceleration,
         brake_gain=v.brake_gain, max_speed=v.max_speed, max_steer=v.max_steering, wheelbase=v.wheelbase,

@@ -82,3 +82,37 @@ def test_unperturbed_candidate_zero_is_the_log() -> None:
         idx = s.agents.ids.index(cands[0].adversary_id)
         ok = s.agents.valid[idx, s.current_index + 1 :]
         np.testing.assert_allclose(cands[0].position[ok], s.agents.position[idx, s.current_index + 1 :][ok], atol=1e-4)
+
+
+def test_search_expert_solves_a_pair_the_rule_expert_fails() -> None:
+    """A straight-road conflict (scenario 4 of synthesize(12, seed=0), candidate 4 of seed 3): the rule expert
+    collides, a plan of the search expert gets through, so the ensemble verdict is solvable."""
+    s = synthesize(12, seed=0)[4]
+    cand = perturbed_candidates(s, 8, seed=3)[4]
+    v = evaluate([s], [[cand]])
+    rule, search = v.by_expert["rule"], v.by_expert["search"]
+    assert rule.collision[0, 0] and not rule.solvable[0, 0]
+    assert search.solvable[0, 0] and not search.collision[0, 0] and search.route_completion[0, 0] >= 0.85
+    assert v.solvable[0, 0] and v.route_completion[0, 0] == search.route_completion[0, 0] and v.disagreements == 1
+
+
+def test_the_ensemble_is_a_list_of_experts(pairs: tuple[list[Scenario], list[list]]) -> None:
+    """A third expert plugs in without touching `evaluate`: it runs only where the others failed."""
+    from alignadv.expert.evaluate import RULE, RunnerExpert, search_expert
+    from alignadv.sim.core import reset
+    from alignadv.sim.state import SimState
+
+    seen: list[int] = []
+
+    def stand_still(batch, ctx, config, sim) -> SimState:  # type: ignore[no-untyped-def]
+        seen.append(batch.size)
+        return reset(batch, sim).replace(done=np.ones(batch.size, bool))  # never moves: RC ~ 0, no crash
+
+    scenarios, candidates = pairs
+    three = evaluate(scenarios, candidates, experts=[RULE, search_expert(), RunnerExpert("still", stand_still)])
+    two = evaluate(scenarios, candidates)
+    np.testing.assert_array_equal(three.solvable, two.solvable)  # standing still solves nothing new
+    assert set(three.by_expert) == {"rule", "search", "still"}
+    assert sum(seen) == int((~two.solvable).sum())  # it ran exactly on the pairs both others failed
+    only_rule = evaluate(scenarios, candidates, experts=[RULE])
+    np.testing.assert_array_equal(only_rule.solvable, two.by_expert["rule"].solvable)
