@@ -16,7 +16,7 @@ cannot drift apart:
 
 Everything is vectorised NumPy over broadcast leading dimensions and keeps the caller's float
 dtype (float32 in the simulator, float64 in checks). The compiled float64 copies inside the numba
-expert kernel (`alignadv/expert/kernel.py`: `_wrap`, `_sat`) are held equal to these functions by
+expert kernel (`alignadv/expert/rule_kernel.py`: `_wrap`, `_sat`) are held equal to these functions by
 tests/unit/test_geometry_copies.py.
 
 This module is a leaf: it imports nothing from `alignadv` (an import-linter contract checks it),

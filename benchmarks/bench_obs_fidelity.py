@@ -29,10 +29,10 @@ from alignadv.settings import REPO_ROOT, get_settings
 from alignadv.sim.batch import ScenarioBatch, agents_at
 from alignadv.sim.config import SimConfig
 from alignadv.sim.core import eligible_agents
-from alignadv.sim.obs_config import ObservationConfig, layout, observation_preset
-from alignadv.sim.obs_context import EgoInput, gather_agents
-from alignadv.sim.obs_raycast import cast_agents
 from alignadv.sim.observation import Observer, observe
+from alignadv.sim.observation.config import ObservationConfig, layout, observation_preset
+from alignadv.sim.observation.context import EgoInput, gather_agents
+from alignadv.sim.observation.raycast import cast_agents
 from alignadv.sim.route import localize
 
 MD_PYTHON = REPO_ROOT / "benchmarks" / ".venv-metadrive" / "bin" / "python"

@@ -41,7 +41,7 @@ def train(
 ) -> None:
     """Train a TD3 driving policy through RLlib (log replay by default), evaluating every 25 k steps."""
     from alignadv.rl.job import JobConfig, run_job
-    from alignadv.rl.tracking import default_tracking_uri
+    from alignadv.rl.mlflow_tracking import default_tracking_uri
 
     job = JobConfig.load(config, steps=steps, seed=seed, run_dir=run_dir)  # validated before Ray starts
     settings = get_settings()

@@ -14,7 +14,7 @@ heading error α to a look-ahead point on the reference path at L_d ∝ speed (p
 proportional term) -> curvature; both are inverted through the simulator's documented action
 mapping (`dynamics.throttle_for_acceleration`, `steering_for_curvature`) into [steer, throttle]
 in [-1, 1]². The PID memory is per environment and resets when an episode starts (steps == 0).
-The decision runs as one compiled kernel per step (kernel.py, numba), rows in parallel; the
+The decision runs as one compiled kernel per step (rule_kernel.py, numba), rows in parallel; the
 vectorised NumPy formulation it replaced is kept as the test oracle (tests/unit/expert/numpy_rule.py).
 """
 
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from alignadv.expert import kernel
+from alignadv.expert import rule_kernel
 from alignadv.expert.config import ExpertConfig
 from alignadv.expert.context import ExpertContext
 from alignadv.sim.batch import ScenarioBatch
@@ -72,7 +72,7 @@ class RuleExpert:
         self.memory: _Memory | None = None
         self.last_target = np.zeros(0, F32)
         self.last_mode = np.zeros(0, np.int8)
-        self._params = kernel.pack_params(self.config, self.sim)
+        self._params = rule_kernel.pack_params(self.config, self.sim)
         c = np.ascontiguousarray
         bt, r, ctx = batch, batch.route, context
         self._static = (
@@ -103,7 +103,7 @@ class RuleExpert:
         action = np.empty((b, 2), F32)
         self.last_target, self.last_mode = np.empty(b, F32), np.empty(b, np.int8)
         parallel = b >= PARALLEL_MIN_ROWS if self.parallel is None else self.parallel
-        (kernel.decide_parallel if parallel else kernel.decide)(
+        (rule_kernel.decide_parallel if parallel else rule_kernel.decide)(
             c(state.row), c(state.t), c(state.steps), c(state.ego_xy), c(state.heading), c(state.speed),
             c(state.steering), c(state.route_long), c(state.eligible),
             *s,

@@ -19,7 +19,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from alignadv.errors import AlignADVError, ConfigError
-from alignadv.sim.obs_config import OBSERVATION_PRESETS
+from alignadv.sim.observation.config import OBSERVATION_PRESETS
 
 MAX_CONFIG_BYTES = 1 << 20
 """A config file larger than 1 MiB is refused unread."""

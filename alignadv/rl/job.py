@@ -107,7 +107,7 @@ def build_config(job: JobConfig) -> Any:
 def run_job(job: JobConfig, *, resume: bool = False, log: Callable[[str], None] = print) -> dict[str, Any]:
     """Train (or resume) `job` to `job.td3.total_steps` env steps; returns the final summary (module docstring)."""
     from alignadv.rl import resume_point
-    from alignadv.rl.tracking import Tracker
+    from alignadv.rl.mlflow_tracking import Tracker
     from alignadv.rl.train import init_ray, train
 
     started = time.perf_counter()

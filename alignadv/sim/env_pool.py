@@ -22,8 +22,8 @@ from alignadv.errors import ScenarioValidationError
 from alignadv.scenario.types import Scenario
 from alignadv.sim.batch import RowCache, ScenarioBatch
 from alignadv.sim.config import SimConfig
-from alignadv.sim.obs_config import ObservationConfig, observation_preset
 from alignadv.sim.observation import ObsCache, Observer
+from alignadv.sim.observation.config import ObservationConfig, observation_preset
 
 DEFAULT_SET_SIZE = 16
 DEFAULT_SET_SEED = 0

@@ -48,7 +48,7 @@ from alignadv.sim.env_checks import (
 )
 from alignadv.sim.env_pool import ScenarioPool, resolve_observation, resolve_scenarios
 from alignadv.sim.metrics import episode_metrics
-from alignadv.sim.obs_config import ObservationConfig
+from alignadv.sim.observation.config import ObservationConfig
 from alignadv.sim.sampler import FixedSampler, ScenarioSampler, make_sampler
 from alignadv.sim.state import SimState, StepInfo
 

@@ -20,7 +20,7 @@ the first segment whose end arclength exceeds long (the last one past the end).
 
 `Route` stacks B such lines, padded, with precomputed segment arrays; functions here are batched
 over rows. The nearest-segment search of `localize` runs in a compiled loop over each row's real
-segments (`kernels.localize_rows`, bit-for-bit `geometry.project_on_segments`, its oracle in tests).
+segments (`route_kernel.localize_rows`, bit-for-bit `geometry.project_on_segments`, its oracle in tests).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from alignadv.sim import kernels
+from alignadv.sim import route_kernel
 
 F32 = np.float32
 DECIMATION_M = 1.0
@@ -216,7 +216,7 @@ def localize(route: Route, xy: NDArray[np.float32], rows: NDArray[np.integer] | 
     b = len(rows)
     long, lat, heading, rc_raw, rc = (np.empty(b, F32) for _ in range(5))
     c = np.ascontiguousarray
-    kernels.localize_rows(
+    route_kernel.localize_rows(
         c(rows), c(xy, dtype=F32), route.seg_start, route.seg_dir, route.seg_len, route.seg_cum, route.seg_mask,
         route.seg_heading, route.count, route.length, route.flat_end, ROW_SPAN_M, F32(MIN_LENGTH_GUARD_M),
         long, lat, heading, rc_raw, rc,

@@ -40,8 +40,8 @@ from alignadv.settings import get_settings  # noqa: E402
 from alignadv.sim.batch import ScenarioBatch  # noqa: E402
 from alignadv.sim.config import SimConfig, VehicleLimits, replay_config  # noqa: E402
 from alignadv.sim.core import rollout  # noqa: E402
+from alignadv.sim.log_tracking import TrackingController, tracking_errors  # noqa: E402
 from alignadv.sim.metrics import episode_metrics  # noqa: E402
-from alignadv.sim.tracking import TrackingController, tracking_errors  # noqa: E402
 
 OUT = ROOT / "results" / "sim" / "replay_vs_metadrive.json"
 BENCH = ROOT / "benchmarks" / "results" / "metadrive_replay_real.json"

@@ -1,7 +1,7 @@
 """Our MLflow tracking against a real `mlflow server` process (the path a job takes when a server runs).
 
 Starts the tracking server (SQLite backend, artifacts proxied by the server) on a free local port,
-then drives `alignadv.rl.tracking.Tracker` exactly as a training job does: create the run with the
+then drives `alignadv.rl.mlflow_tracking.Tracker` exactly as a training job does: create the run with the
 flattened config as params, log eval metrics and an artifact, finish; re-open it from the run dir
 (a resumed job keeps its run) and log more; every value is read back through the server's REST API.
 """
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from alignadv.rl.tracking import Tracker
+from alignadv.rl.mlflow_tracking import Tracker
 
 
 def _free_port() -> int:

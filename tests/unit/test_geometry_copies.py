@@ -1,6 +1,6 @@
 """Copies of the leaf maths (`alignadv.geometry`) that must stay where they are equal the leaf.
 
-The numba expert kernel keeps compiled float64 scalar copies (`kernel._wrap`, `kernel._sat`); the
+The numba expert kernel keeps compiled float64 scalar copies (`rule_kernel._wrap`, `rule_kernel._sat`); the
 simulator's dynamics keep `VehicleLimits`-taking wrappers of the bicycle relations. Each is compared
 with the leaf function on random and edge-case inputs, so a change to one side fails here.
 """
@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from alignadv import geometry
-from alignadv.expert import kernel
+from alignadv.expert import rule_kernel
 from alignadv.sim import dynamics
 from alignadv.sim.config import VehicleLimits
 
@@ -25,12 +25,12 @@ angles = st.floats(-50.0, 50.0, allow_nan=False)
 @settings(max_examples=200, deadline=None)
 @given(a=angles)
 def test_kernel_wrap_equals_leaf(a: float) -> None:
-    assert kernel._wrap(a) == float(geometry.wrap_angle(a))
+    assert rule_kernel._wrap(a) == float(geometry.wrap_angle(a))
 
 
 def test_kernel_wrap_edge_cases_equal_leaf() -> None:
     for a in (-math.pi, math.pi, 0.0, 2 * math.pi, -2 * math.pi, 3 * math.pi, 1e-12, -1e-12):
-        assert kernel._wrap(a) == float(geometry.wrap_angle(a)), a
+        assert rule_kernel._wrap(a) == float(geometry.wrap_angle(a)), a
 
 
 def test_kernel_sat_equals_leaf_on_random_boxes() -> None:
@@ -43,7 +43,7 @@ def test_kernel_sat_equals_leaf_on_random_boxes() -> None:
     c1, s1, c2, s2 = np.cos(h1), np.sin(h1), np.cos(h2), np.sin(h2)
     want = geometry.sat_overlap(dx, dy, c1, s1, hl1, hw1, c2, s2, hl2, hw2)
     got = np.array(
-        [kernel._sat(dx[i], dy[i], c1[i], s1[i], hl1[i], hw1[i], c2[i], s2[i], hl2[i], hw2[i]) for i in range(n)]
+        [rule_kernel._sat(dx[i], dy[i], c1[i], s1[i], hl1[i], hw1[i], c2[i], s2[i], hl2[i], hw2[i]) for i in range(n)]
     )
     assert 0.2 < want.mean() < 0.8, "the sample should hold both overlapping and separate pairs"
     np.testing.assert_array_equal(got, want)
@@ -52,7 +52,7 @@ def test_kernel_sat_equals_leaf_on_random_boxes() -> None:
 def test_kernel_sat_touching_boxes_do_not_overlap_like_leaf() -> None:
     # two 4 x 2 axis-aligned boxes, centres exactly 4 m apart: touching, not overlapping (strict)
     args = (4.0, 0.0, 1.0, 0.0, 2.0, 1.0, 1.0, 0.0, 2.0, 1.0)
-    assert kernel._sat(*args) is False
+    assert rule_kernel._sat(*args) is False
     assert not geometry.sat_overlap(*(np.float64(x) for x in args))
 
 

@@ -1,6 +1,6 @@
-"""Test oracle: the rule expert vectorised in NumPy over rows (the formulation before kernel.py).
+"""Test oracle: the rule expert vectorised in NumPy over rows (the formulation before rule_kernel.py).
 
-Same formulas as `alignadv.expert.kernel.decide`, written as whole-array operations over [B, N, H],
+Same formulas as `alignadv.expert.rule_kernel.decide`, written as whole-array operations over [B, N, H],
 without any prefilter (every eligible agent is box-tested at every check), so it is slow and exact;
 tests compare the compiled kernel against it.
 """

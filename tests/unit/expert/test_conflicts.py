@@ -15,9 +15,9 @@ from alignadv.scenario.types import AdversarialVariant, LightState, Scenario, ap
 from alignadv.sim.batch import ScenarioBatch
 from alignadv.sim.config import SimConfig
 from alignadv.sim.core import reset, rollout, step
+from alignadv.sim.log_tracking import TrackingController
 from alignadv.sim.metrics import episode_metrics
 from alignadv.sim.state import SimState
-from alignadv.sim.tracking import TrackingController
 from tests.unit.expert import conflicts
 
 

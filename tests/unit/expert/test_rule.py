@@ -1,5 +1,5 @@
 """The rule expert on unperturbed synthesised logs (issue 5: collision-free >= 99 %, RC >= 0.85 on >= 98 %),
-its building blocks, and the real-scenario rates (held equal to results/expert/real_rates.json, which
+its building blocks, and the real-scenario rates (held equal to results/rule_expert/real_rates.json, which
 changes only through `pytest --record`)."""
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ def test_turn_ahead_dot_products() -> None:
 
 @pytest.mark.realdata
 def test_real_scenario_rates(real_files: list[Path], record: bool) -> None:
-    """The recorded real-scenario rates (results/expert/real_rates.json) are what the expert gives today.
+    """The recorded real-scenario rates (results/rule_expert/real_rates.json) are what the expert gives today.
 
     Not held to a target (real logs hold conflicts of their own), but the record must match the code.
     """

@@ -72,7 +72,7 @@ def refused(bundle: Path, message: str) -> str:
         "bounds-order",
         "version",
         "too-many-parameters",
-    ],  # fmt: skip
+    ],
 )
 def test_a_malformed_bundle_json_is_refused(
     bundle: Path, change: Callable[[dict[str, Any]], Any], message: str

@@ -63,7 +63,7 @@ def test_files_that_are_not_configs(tmp_path: Path) -> None:
 
 
 def test_the_dataset_a_config_names_is_checked_before_anything_starts(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="env.dataset_dir: .* is not an AlignADV dataset"):
+    with pytest.raises(ConfigError, match=r"env\.dataset_dir: .* is not an AlignADV dataset"):
         JobConfig.load(config(tmp_path, f"env:\n  dataset_dir: {tmp_path / 'missing'}\n"))
     write_dataset(tmp_path / "ds", [make_scenario(scenario_id="a")], name="d", splits={"train": ["a"]})
     text = f"env:\n  dataset_dir: {tmp_path / 'ds'}\n  split: train\n  eval_split: test\n"

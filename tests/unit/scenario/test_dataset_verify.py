@@ -69,7 +69,7 @@ def test_swapped_files_with_rehashed_entries_are_caught_by_the_decoded_id(ds: Pa
 @pytest.mark.parametrize("file", ["../../../../etc/hostname", "/etc/hostname", "scenarios/s2.pb", "scenarios/../s0.pb"])
 def test_entries_can_only_name_their_own_file(ds: Path, file: str) -> None:
     path = edit_manifest(ds, lambda d: d["scenarios"][0].update(file=file))
-    with pytest.raises(DatasetError, match="expected 'scenarios/s0.pb'") as info:
+    with pytest.raises(DatasetError, match=r"expected 'scenarios/s0\.pb'") as info:
         load_dataset(ds)
     one_line(info.value, str(path))
 

@@ -39,7 +39,7 @@ def test_overwrite_refuses_a_folder_that_is_not_a_dataset(tmp_path: Path) -> Non
     out = tmp_path / "notds"
     (out / "deep").mkdir(parents=True)
     (out / "deep" / "thesis.tex").write_text("years of work")
-    with pytest.raises(DatasetError, match="refusing to replace .*not a valid dataset"):
+    with pytest.raises(DatasetError, match=r"refusing to replace .*not a valid dataset"):
         write_dataset(out, scenarios("a"), name="x", overwrite=True)
     assert (out / "deep" / "thesis.tex").read_text() == "years of work"
 
@@ -93,7 +93,7 @@ def test_export_overwrite_replaces_only_an_export_of_ours(tmp_path: Path) -> Non
     foreign = tmp_path / "downloads"
     foreign.mkdir()
     (foreign / "sd_waymo.pkl").write_bytes(b"someone else's data")
-    with pytest.raises(DatasetError, match="no valid alignadv_export.json"):
+    with pytest.raises(DatasetError, match=r"no valid alignadv_export\.json"):
         export_scenarionet(scenarios("a"), foreign, overwrite=True)
     assert (foreign / "sd_waymo.pkl").read_bytes() == b"someone else's data"
 

@@ -15,11 +15,11 @@ from alignadv.sim import core
 from alignadv.sim.batch import ScenarioBatch
 from alignadv.sim.config import SimConfig
 from alignadv.sim.map_segments import metadrive_line_points
-from alignadv.sim.obs_config import ObservationConfig, ObservationConfigError, layout, observation_preset
-from alignadv.sim.obs_context import agent_shapes
-from alignadv.sim.obs_map import broken_segments, continuous_segments, simplify
-from alignadv.sim.obs_raycast import SegmentSet, cast_agents, cast_segments
 from alignadv.sim.observation import Observer
+from alignadv.sim.observation.config import ObservationConfig, ObservationConfigError, layout, observation_preset
+from alignadv.sim.observation.context import agent_shapes
+from alignadv.sim.observation.map import broken_segments, continuous_segments, simplify
+from alignadv.sim.observation.raycast import SegmentSet, cast_agents, cast_segments
 from tests.unit.scenario.builders import AgentSpec, make_scenario
 
 F32 = np.float32

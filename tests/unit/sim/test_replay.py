@@ -16,8 +16,8 @@ from alignadv.scenario.types import AgentType, Scenario
 from alignadv.sim.batch import ScenarioBatch
 from alignadv.sim.config import SimConfig, replay_config
 from alignadv.sim.core import rollout
+from alignadv.sim.log_tracking import TrackingController, tracking_errors
 from alignadv.sim.metrics import episode_metrics
-from alignadv.sim.tracking import TrackingController, tracking_errors
 from tests.unit.scenario.builders import AgentSpec, make_scenario
 
 # METADRIVE_SCENARIOENV.md, "Reference episode metrics": replay steps, rc (rounded to 3 decimals)

@@ -83,7 +83,7 @@ def test_point_at_and_checkpoints_follow_get_point() -> None:
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 10_000))
 def test_compiled_localisation_equals_numpy_oracle_exactly(seed: int) -> None:
-    """kernels.localize_rows reproduces geometry.project_on_segments bit for bit, far points included."""
+    """route_kernel.localize_rows reproduces geometry.project_on_segments bit for bit, far points included."""
     rng = np.random.default_rng(seed)
     heading = np.cumsum(rng.normal(0, 0.15, 120))
     line = np.cumsum(np.stack([np.cos(heading), np.sin(heading)], 1) * rng.uniform(0.3, 2.5, (120, 1)), axis=0)

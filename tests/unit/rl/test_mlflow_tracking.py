@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from alignadv.rl.tracking import RUN_FILE, Tracker, default_tracking_uri, flatten
+from alignadv.rl.mlflow_tracking import RUN_FILE, Tracker, default_tracking_uri, flatten
 
 
 def test_flatten_nested_config() -> None:

@@ -21,8 +21,8 @@ from alignadv.errors import ScenarioValidationError
 from alignadv.scenario.types import Scenario
 from alignadv.sim.batch import ScenarioBatch, agents_at
 from alignadv.sim.config import SimConfig
-from alignadv.sim.obs_config import OBSERVATION_PRESETS, ObservationConfig, layout, observation_preset
-from alignadv.sim.obs_context import (
+from alignadv.sim.observation.config import OBSERVATION_PRESETS, ObservationConfig, layout, observation_preset
+from alignadv.sim.observation.context import (
     AgentShapes,
     AgentsInput,
     EgoInput,
@@ -32,8 +32,8 @@ from alignadv.sim.obs_context import (
     gather_agents,
     prepare_scenario,
 )
-from alignadv.sim.obs_nav import ego_features, lateral_direction, navigation_features
-from alignadv.sim.obs_raycast import cast_agents, cast_segments
+from alignadv.sim.observation.nav import ego_features, lateral_direction, navigation_features
+from alignadv.sim.observation.raycast import cast_agents, cast_segments
 from alignadv.sim.route import Route, heading_at
 from alignadv.sim.state import SimState
 

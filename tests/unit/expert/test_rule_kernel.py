@@ -61,15 +61,15 @@ def test_kernel_params_are_every_scalar_expert_field_by_name() -> None:
     arrives under its own name with its value, and the simulator's constants under theirs."""
     from dataclasses import fields
 
-    from alignadv.expert import kernel
+    from alignadv.expert import rule_kernel
     from alignadv.sim.config import SimConfig
     from alignadv.sim.route import ROW_SPAN_M
 
     config = ExpertConfig(horizon=24, box_margin=0.4, v_max=15.0, lat_kd=0.03)
     sim = SimConfig()
-    p = kernel.pack_params(config, sim)
+    p = rule_kernel.pack_params(config, sim)
     scalar = [f.name for f in fields(ExpertConfig) if isinstance(getattr(config, f.name), int | float)]
-    assert set(scalar) <= set(p._fields) and len(p._fields) == len(scalar) + len(kernel.SIM_FIELDS)
+    assert set(scalar) <= set(p._fields) and len(p._fields) == len(scalar) + len(rule_kernel.SIM_FIELDS)
     for name in scalar:
         assert getattr(p, name) == float(getattr(config, name)), name
     v = sim.vehicle

@@ -17,10 +17,10 @@ from numpy.typing import NDArray
 
 from alignadv.errors import ScenarioValidationError
 from alignadv.scenario.types import AgentType, Scenario
-from alignadv.sim.obs_cells import CellIndex
-from alignadv.sim.obs_config import ObservationConfig
-from alignadv.sim.obs_map import DetectorSegments, build_detector_segments
-from alignadv.sim.obs_raycast import SegmentSet
+from alignadv.sim.observation.cells import CellIndex
+from alignadv.sim.observation.config import ObservationConfig
+from alignadv.sim.observation.map import DetectorSegments, build_detector_segments
+from alignadv.sim.observation.raycast import SegmentSet
 
 # MetaDrive 0.4.3 object classes as the lidar sees them: (length, width) in metres.
 VEHICLE_CLASSES: tuple[tuple[float, float, float], ...] = (

@@ -21,7 +21,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from alignadv.sim.kernels import segment_at
+from alignadv.sim.route_kernel import segment_at
 
 VEHICLE = 1  # AgentType.VEHICLE (checked in pack_params)
 NO_HIT = np.iinfo(np.int32).max
