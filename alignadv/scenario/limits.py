@@ -171,3 +171,13 @@ def as_int(value: Any, where: str, path: str) -> int:
     if abs(int(value)) > 2**62:
         raise ScenarioFormatError(path, f"{where}: {int(value)} is out of range")
     return int(value)
+
+
+def describe_exception(exc: BaseException, width: int = 300) -> str:
+    """`type: message` of an unexpected exception on one line, at most `width` characters; never raises
+    (the message of an exception about hostile data can itself be unprintable or deeply nested)."""
+    try:
+        text = str(exc)
+    except Exception:  # a __str__ that fails must not replace the error being reported
+        text = "(message could not be printed)"
+    return f"{type(exc).__name__}: {' '.join(text.split())[:width]}"

@@ -34,6 +34,7 @@ from alignadv.scenario.limits import (
     as_int,
     check_alloc,
     check_count,
+    describe_exception,
     numeric_array,
     text,
 )
@@ -352,5 +353,4 @@ def parse_source_dict(raw: Mapping[str, Any], path: str, limits: ImportLimits = 
     except AlignADVError:
         raise
     except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError, RecursionError) as exc:
-        message = " ".join(str(exc).split())[:300]
-        raise ScenarioFormatError(path, f"unexpected layout ({type(exc).__name__}: {message})") from exc
+        raise ScenarioFormatError(path, f"unexpected layout ({describe_exception(exc)})") from exc

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from alignadv.errors import AlignADVError, ScenarioFormatError, UnsafePickleError
-from alignadv.scenario.limits import DEFAULT_LIMITS, ImportLimits, check_count
+from alignadv.scenario.limits import DEFAULT_LIMITS, ImportLimits, check_count, describe_exception
 from alignadv.scenario.unpickle_guards import Budget, DescriptionDict, guarded_globals
 
 ALLOWED_GLOBALS: frozenset[tuple[str, str]] = frozenset(guarded_globals(Budget("<allow-list>", DEFAULT_LIMITS)))
@@ -72,8 +72,7 @@ def restricted_loads(data: bytes, path: str = "<bytes>", limits: ImportLimits = 
     except AlignADVError:
         raise
     except Exception as exc:  # a corrupt stream can fail in any opcode handler; report it, never crash
-        message = " ".join(str(exc).split())[:300]
-        raise ScenarioFormatError(path, f"corrupt pickle ({type(exc).__name__}: {message})") from exc
+        raise ScenarioFormatError(path, f"corrupt pickle ({describe_exception(exc)})") from exc
     return dict(obj) if type(obj) is DescriptionDict else obj
 
 
