@@ -122,11 +122,12 @@ def numeric_array(value: Any, dtype: Any, where: str, path: str, limits: ImportL
     Checks the result's size against `max_alloc_bytes` before converting; nested lists are walked
     (bounded, see `_list_extent`); anything else (dicts, strings, objects) is a ScenarioFormatError.
     """
-    itemsize = np.dtype(dtype).itemsize
+    itemsize = _ITEMSIZE.get(dtype) or np.dtype(dtype).itemsize
     if isinstance(value, np.ndarray):
         if value.dtype.kind not in "biuf":
             raise ScenarioFormatError(path, f"{where}: array of dtype {value.dtype} is not numeric")
-        check_alloc(path, where, value.shape, itemsize, limits)
+        if value.size * itemsize > limits.max_alloc_bytes:  # (the common case costs one comparison)
+            check_alloc(path, where, value.shape, itemsize, limits)
     elif isinstance(value, list | tuple):
         _list_extent(value, where, path, limits, itemsize)
     elif not isinstance(value, _NUMBER) and value is not None:
@@ -137,6 +138,8 @@ def numeric_array(value: Any, dtype: Any, where: str, path: str, limits: ImportL
         raise ScenarioFormatError(path, f"{where}: not a numeric array ({' '.join(str(exc).split())[:200]})") from exc
 
 
+_ITEMSIZE: dict[Any, int] = {np.float64: 8, np.float32: 4, np.int64: 8, np.int32: 4, np.int8: 1, np.bool_: 1}
+
 MAX_TEXT = 10_000
 """Characters of one text value (an id, a type name, a metadata entry) taken from a file."""
 
@@ -146,6 +149,8 @@ def text(value: Any, where: str, path: str) -> str:
 
     Containers are refused: `str()` of a shared or deeply nested structure can take unbounded time.
     """
+    if type(value) is str and len(value) <= MAX_TEXT:  # the common case
+        return value
     if isinstance(value, np.generic | np.ndarray) and np.ndim(value) == 0:
         value = value.item()
     if isinstance(value, bytes):

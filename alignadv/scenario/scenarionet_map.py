@@ -224,7 +224,8 @@ class _PointCount:
 
     def add(self, n: int) -> None:
         self.total += n
-        check_count(self.path, "map points", self.total, "max_map_points", self.limits)
+        if self.total > self.limits.max_map_points:
+            check_count(self.path, "map points", self.total, "max_map_points", self.limits)
 
 
 class _Family:
@@ -237,10 +238,12 @@ class _Family:
         self.types: list[int] = []
 
     def add(self, value: Any, fid: str, code: int, keep_empty: bool = True) -> None:
-        size = value.size if isinstance(value, np.ndarray) else 0
-        self.count.add(size // 2)  # an array's points are known before it is converted
-        points = _raw_points(value, f"{self.what} {fid}", self.path, self.count.limits)
-        self.count.add(len(points) - size // 2)
+        if isinstance(value, np.ndarray):
+            self.count.add(len(value))  # an array's points are counted before it is converted
+            points = _raw_points(value, f"{self.what} {fid}", self.path, self.count.limits)
+        else:  # nested lists: bounded by `numeric_array`, counted once converted
+            points = _raw_points(value, f"{self.what} {fid}", self.path, self.count.limits)
+            self.count.add(len(points))
         if not keep_empty and not len(points):
             return
         self.lines.append(points)
