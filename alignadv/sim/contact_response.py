@@ -11,9 +11,10 @@ on the ego alone, against the vehicle it overlaps most:
    other car's otherwise); the relative velocity of the ego's contact point (with its yaw rate) against
    the other car's logged velocity is u;
 3. if the ego approaches (u·n < 0), an inelastic impulse j n (restitution 0, as Bullet's default) between
-   the ego (mass, yaw inertia at the lever arm) and a body of `contact_other_mass` (MetaDrive's traffic
-   vehicles are 800–1600 kg; `inf` treats the log as immovable) plus Coulomb friction (`contact_friction`,
-   Bullet's product of the two bodies' 0.5) change the ego's velocity and yaw rate;
+   the ego (mass, yaw inertia at the lever arm) and a body of `contact_other_mass` (2200 kg: MetaDrive's
+   traffic cars are re-placed on their log every step and push harder than their 800–1600 kg; `inf` treats
+   the log as immovable) plus Coulomb friction (`contact_friction`, 0.5) change the ego's velocity and yaw
+   rate; both values are fitted to MetaDrive's recorded crashes (`SimConfig` docstrings);
 4. the ego is moved out of the overlap along n (depth + 1 cm), its reported pose and its chassis alike.
 
 The crash still counts: the caller detects contacts (`contacts.agent_contacts`) before the response and
