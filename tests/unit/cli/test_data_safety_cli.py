@@ -153,3 +153,18 @@ def test_seven_real_waymo_files_and_one_broken_one_import_partially(
     doc = json.loads(r.stdout)
     assert len(doc["scenarios"]) == 7 and [Path(x["file"]).name for x in doc["refused"]] == ["sd_broken.pkl"]
     assert len(load_dataset(tmp_path / "ds")) == 7
+
+
+def test_render_of_a_crafted_pb_with_an_escaping_id_writes_nothing(
+    monkeypatch: Mp, capsys: Cap, tmp_path: Path
+) -> None:
+    from alignadv.scenario.codec import scenario_to_pb
+
+    msg = scenario_to_pb(make_scenario(scenario_id="fine"))
+    msg.id = "../../evil"
+    path = tmp_path / "a" / "b" / "crafted.pb"
+    path.parent.mkdir(parents=True)
+    path.write_bytes(msg.SerializeToString())
+    r = run(monkeypatch, capsys, "render", str(path), "--out", str(tmp_path / "a" / "b" / "R"), "--gif")
+    r.one_line_error(str(path), "not a safe id")
+    assert not [p for p in tmp_path.rglob("*") if p.suffix in (".png", ".gif")]
