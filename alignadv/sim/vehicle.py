@@ -27,7 +27,8 @@ as `BaseVehicle.speed` / `.velocity` read them. The wheels' spin is cosmetic in 
 modelled. Not reproduced: the chassis box touching the ground in the first ~0.1 s after MetaDrive's
 spawn (it drops the ego at z = 0, and the solver's contact pushes it up a little faster than the
 suspension alone), Bullet's gyroscopic term (zero for rotation about a principal axis) and
-float32 rounding inside Bullet; `benchmarks/metadrive/vehicle_fit.py` measures what remains.
+float32 rounding inside Bullet; `benchmarks/bench_vehicle.py` measures what remains against MetaDrive's
+recorded responses.
 
 State per vehicle, float32[13] (`CHASSIS_*` slices): body centre of mass x, y, z (m, world frame,
 z up), orientation quaternion (w, x, y, z; body frame x right, y forward, z up), linear velocity

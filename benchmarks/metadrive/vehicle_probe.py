@@ -9,7 +9,7 @@ Reference tool only: run it with the MetaDrive venv (``benchmarks/.venv-metadriv
 ``grid``: ScenarioEnv on one real file (nuScenes scene-0553, a wide area where the ego starts at rest)
 with ``no_traffic=True`` and the ego's engine / brake forces pinned to 800 N / 130 N·s (the means of
 MetaDrive's per-vehicle draws, which our simulator uses). Every run follows one protocol that our side
-repeats exactly (``benchmarks/vehicle_fit.py``): reset, 10 steps of [0, 0] (the spawn drop settles),
+repeats exactly (``benchmarks/bench_vehicle.py``): reset, 10 steps of [0, 0] (the spawn drop settles),
 ``set_velocity`` to v0 along the heading, then the run's actions. Recorded per step after each action:
 reported position x, y (m, MetaDrive frame), heading (rad), velocity vx, vy (m/s, world), the body's yaw
 rate (rad/s) and speed (m/s).
