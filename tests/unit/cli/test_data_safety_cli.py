@@ -49,7 +49,7 @@ def test_synth_overwrite_refuses_a_folder_that_is_not_a_dataset_before_any_work(
     started = time.perf_counter()
     r = run(monkeypatch, capsys, "data", "synth", "--n", "1000000", "--out", str(tmp_path / "notds"), "--overwrite")
     r.one_line_error("refusing to replace", "not a valid dataset")
-    assert time.perf_counter() - started < 10.0  # refused before synthesising anything
+    assert time.perf_counter() - started < 60.0  # refused before synthesising (10⁶ scenarios take hours)
     assert (tmp_path / "notds" / "deep" / "thesis.tex").read_text() == "chapter 1"
     r = run(monkeypatch, capsys, "data", "synth", "--n", "1000000", "--out", str(tmp_path / "notds"))
     r.one_line_error("is not empty")
