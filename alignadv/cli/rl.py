@@ -29,9 +29,9 @@ from alignadv.settings import get_settings, resolve_path
 def train(
     config: Annotated[Path, typer.Option("--config", help="Job config (.yaml or .toml).")],
     steps: Annotated[
-        int | None, typer.Option("--steps", min=1, help="Total env steps (overrides td3.total_steps).")
+        int | None, typer.Option("--steps", min=1, max=10**11, help="Total env steps (overrides td3.total_steps).")
     ] = None,
-    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Seed (overrides td3.seed).")] = None,
+    seed: Annotated[int | None, typer.Option("--seed", min=0, max=2**32 - 1, help="Seed (overrides td3.seed).")] = None,
     run_dir: Annotated[Path | None, typer.Option("--run-dir", help="Run folder (overrides job.run_dir).")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --run-dir / its resume point.")] = False,
     tracking_uri: Annotated[
