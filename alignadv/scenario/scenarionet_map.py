@@ -83,7 +83,8 @@ def quantize(xy: NDArray[np.floating]) -> NDArray[np.float64]:
     Rounding once here makes re-centring exact: an exported file stores float32 global coordinates,
     and importing it again restores the same float32 scenario-frame values (round trip within 1e-6).
     """
-    return np.asarray(xy, dtype=np.float32).astype(np.float64)
+    with np.errstate(over="ignore"):  # beyond float32 becomes inf, which the core types then refuse by name
+        return np.asarray(xy, dtype=np.float32).astype(np.float64)
 
 
 @dataclass(frozen=True)
