@@ -5,14 +5,17 @@ real files and replays our action sequences open loop in MetaDrive (the script's
 `benchmarks/results/transfer.json` holds the per-scenario and aggregate agreement. Without the MetaDrive venv
 or the real files it reports why and measures nothing. Targets (issue 10): open-loop position error at 30
 steps <= 1.0 m p90; closed loop, per policy bundle: per-scenario crash agreement >= 95 %, |Δ crash rate| <= 5 pp,
-mean |ΔRC| <= 0.03, mean speed within 5 %.
+mean |ΔRC| <= 0.03, mean speed within 5 %. The same MetaDrive episodes are also compared with our earlier
+model (the kinematic bicycle without contact response) in this run: `benchmarks/results/transfer_kinematic.json`.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +24,7 @@ from alignadv.settings import REPO_ROOT, get_settings
 SCRIPT = REPO_ROOT / "benchmarks" / "metadrive" / "transfer_check.sh"
 MD_PY = REPO_ROOT / "benchmarks" / ".venv-metadrive" / "bin" / "python"
 OUT = REPO_ROOT / "benchmarks" / "results" / "transfer.json"
+OUT_BEFORE = REPO_ROOT / "benchmarks" / "results" / "transfer_kinematic.json"
 BUNDLES = (REPO_ROOT / "results" / "experts" / "e1", REPO_ROOT / "results" / "experts" / "e2")
 TARGETS = {"open_loop_gap_30_p90_m": 1.0, "crash_agreement": 0.95, "crash_rate_diff": 0.05, "mean_abs_rc_diff": 0.03,
            "speed_rel_diff": 0.05}  # fmt: skip
@@ -50,6 +54,28 @@ def verdicts(report: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _before(work: Path, data: list[Path]) -> dict[str, Any]:
+    """The same MetaDrive episodes against our earlier model (kinematic bicycle, no contact response), in this run:
+    our side re-driven in a copy of the work folder and compared -> benchmarks/results/transfer_kinematic.json."""
+    kin = work.parent / "kinematic"
+    shutil.copytree(work, kin)
+    py = str(REPO_ROOT / ".venv" / "bin" / "python")
+    args = [a for d in data for a in ("--data", str(d))] + ["--const", "0,0.5", "--const", "0.05,0.3"]
+    subprocess.run([py, "-m", "benchmarks.metadrive.transfer_ours", "run", "--work", str(kin), *args, "--dynamics",
+                    "kinematic", "--no-contact-response"], check=True, capture_output=True, cwd=REPO_ROOT)  # fmt: skip
+    shutil.copy(work / "sequences.json", kin / "sequences.json")  # the open-loop replay keeps the current inputs
+    subprocess.run([py, "-m", "benchmarks.metadrive.transfer_ours", "compare", "--work", str(kin), "--out",
+                    str(OUT_BEFORE), "--replay", str(work / "replay.json.gz")], check=True, capture_output=True,
+                   cwd=REPO_ROOT)  # fmt: skip
+    rep = json.loads(OUT_BEFORE.read_text())
+    return {
+        "report": str(OUT_BEFORE.relative_to(REPO_ROOT)),
+        "targets": verdicts(rep),
+        "aggregate": {n: p["aggregate"] for n, p in rep["policies"].items()},
+        "open_loop": rep.get("open_loop"),
+    }
+
+
 def run(quick: bool = False) -> dict[str, Any]:
     if not MD_PY.exists():
         setup = "bash benchmarks/metadrive/setup.sh"
@@ -57,12 +83,16 @@ def run(quick: bool = False) -> dict[str, Any]:
     real = get_settings().real_data_dir()
     if real is None:
         return {"skipped": "real ScenarioNet data not found (ALIGNADV_SCENARIONET_DIR)"}
-    env = {**os.environ, "OUT": str(OUT), "DATA": " ".join(str(p) for p in sorted(real.iterdir()) if p.is_dir())}
-    proc = subprocess.run(["bash", str(SCRIPT), *map(str, BUNDLES)], capture_output=True, text=True, env=env,
-                          timeout=3600, cwd=REPO_ROOT)  # fmt: skip
-    if proc.returncode != 0:
-        tail = proc.stderr.strip().splitlines()[-1:] if proc.stderr.strip() else []
-        return {"error": f"transfer_check.sh exit code {proc.returncode}: {' '.join(tail)}"}
+    data = [p for p in sorted(real.iterdir()) if p.is_dir()]
+    with tempfile.TemporaryDirectory(prefix="alignadv_transfer_") as tmp:
+        work = Path(tmp) / "work"
+        env = {**os.environ, "OUT": str(OUT), "WORK": str(work), "DATA": " ".join(map(str, data))}
+        proc = subprocess.run(["bash", str(SCRIPT), *map(str, BUNDLES)], capture_output=True, text=True, env=env,
+                              timeout=3600, cwd=REPO_ROOT)  # fmt: skip
+        if proc.returncode != 0:
+            tail = proc.stderr.strip().splitlines()[-1:] if proc.stderr.strip() else []
+            return {"error": f"transfer_check.sh exit code {proc.returncode}: {' '.join(tail)}"}
+        before = _before(work, data)
     report = json.loads(Path(OUT).read_text())
     checks = verdicts(report)
     met = sum(1 for v in checks.values() for c in (v.values() if "value" not in v else [v]) if c["met"])
@@ -74,6 +104,7 @@ def run(quick: bool = False) -> dict[str, Any]:
                      f"agree {a['agreement']['crash']:.0%}, |ΔRC| {a['mean_abs_rc_diff']:.3f}")  # fmt: skip
     ol = report.get("open_loop", {}).get("gap_30_m", {})
     return {
+        "before": before,
         "headline": f"{met}/{total} targets met; open loop p90 @30 {ol.get('p90')} m; " + "; ".join(heads),
         "report": str(OUT.relative_to(REPO_ROOT)),
         "targets": checks,

@@ -1,5 +1,6 @@
 # Expert TD3 policy pi_E1 for the capability predictor's objective Q-values (paper 4.3.2): log-replay
-# TD3 with CAT's hyperparameters, independently seeded (seed 1), trained to 500 k env steps, resumable
+# TD3 with CAT's hyperparameters, independently seeded (seed 1), trained to 100 k env steps on the raycast
+# vehicle dynamics (2026-12-16; the 500 k run on the earlier kinematic model is in git history), resumable
 # across sessions (results/experts/e1/resume_point). Exported as a policy bundle when finished.
 #   alignadv train --config configs/td3_expert_e1.yaml [--resume]
 td3:                      # alignadv.rl.config.TD3Hyperparams fields (unlisted ones keep CAT's defaults)
@@ -18,7 +19,7 @@ td3:                      # alignadv.rl.config.TD3Hyperparams fields (unlisted o
   buffer_size: 1000000
   updates_per_step: 1.0
   eval_every_steps: 25000
-  total_steps: 500000
+  total_steps: 100000     # retrained on the raycast vehicle (2026-12-16); converged in ~50 k (curve.json)
   seed: 1
 env:                      # alignadv.rl.env_adapter.EnvSpec fields + num_envs, eval_split
   observation: cat        # CAT's sensors, 112 floats ("scenarioenv": 161)

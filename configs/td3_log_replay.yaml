@@ -18,7 +18,7 @@ td3:                      # alignadv.rl.config.TD3Hyperparams fields (unlisted o
   buffer_size: 1000000
   updates_per_step: 1.0
   eval_every_steps: 25000
-  total_steps: 200000
+  total_steps: 100000     # retrained on the raycast vehicle (2026-12-16)
   seed: 0
 env:                      # alignadv.rl.env_adapter.EnvSpec fields + num_envs, eval_split
   observation: cat        # CAT's sensors, 112 floats ("scenarioenv": 161)

@@ -258,13 +258,13 @@ class SimConfig:
     contact_other_mass: float = 2200.0
     """kg, the effective mass the contact impulse assigns to the vehicle hit (inf: the log is immovable).
     MetaDrive's traffic cars weigh 800–1600 kg but are put back on their log every step, so they push harder
-    than their mass; 2200 kg with `contact_friction` 0.5 fits the speeds and positions after the four vehicle
-    crashes of the constant-action transfer runs best (mean position gap 15 steps after the crash 1.1 m, against
-    2.6 m for 1100 kg / 0.25 and 1.9 m for an immovable log; grid of 1100, 2200, 4400, inf × 0.25, 0.5;
-    2026-12-16, `benchmarks/metadrive/transfer_check.sh`)."""
-    contact_friction: float = 0.5
-    """Coulomb friction of a vehicle–vehicle contact (fitted with `contact_other_mass`; Bullet's product of the
-    two bodies' 0.5 would be 0.25 per sub-step, applied five times a step while the boxes touch)."""
+    than their mass; 2200 kg fits the speeds and positions after the four vehicle crashes of the constant-action
+    transfer runs best (mean position gap 15 steps after the crash 1.1 m, against 2.3 m for 1100 kg and 1.6 m for
+    an immovable log; grid 1100, 2200, 4400, inf × friction 0.25, 0.5; 2026-12-16,
+    `benchmarks/metadrive/transfer_check.sh`)."""
+    contact_friction: float = 0.25
+    """Coulomb friction of a vehicle–vehicle contact: Bullet's product of the two bodies' frictions, 0.5 × 0.5
+    (also the better of 0.25 and 0.5 in the fit of `contact_other_mass`)."""
     vehicle: VehicleLimits = field(default_factory=VehicleLimits)
     """Action mapping and the kinematic bicycle; also the expert's self-forecast and the controllers' inverse
     mapping (`dynamics.throttle_for_acceleration`, `steering_for_curvature`)."""

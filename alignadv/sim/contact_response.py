@@ -7,14 +7,14 @@ on the ego alone, against the vehicle it overlaps most:
 
 1. the minimum translation vector of the two oriented boxes (separating-axis test over the four face
    normals) gives the contact normal n (from the other car to the ego) and the penetration depth;
-2. the contact point is the penetrating corner (the ego's when n is a face normal of the other car, the
-   other car's otherwise); the relative velocity of the ego's contact point (with its yaw rate) against
-   the other car's logged velocity is u;
+2. the contact point is the centre of the contact patch (the middle of the penetration along n, the middle of
+   the two boxes' overlap across it); the relative velocity of the ego's contact point (with its yaw rate)
+   against the other car's logged velocity is u;
 3. if the ego approaches (u·n < 0), an inelastic impulse j n (restitution 0, as Bullet's default) between
    the ego (mass, yaw inertia at the lever arm) and a body of `contact_other_mass` (2200 kg: MetaDrive's
    traffic cars are re-placed on their log every step and push harder than their 800–1600 kg; `inf` treats
-   the log as immovable) plus Coulomb friction (`contact_friction`, 0.5) change the ego's velocity and yaw
-   rate; both values are fitted to MetaDrive's recorded crashes (`SimConfig` docstrings);
+   the log as immovable; fitted to MetaDrive's recorded crashes, `SimConfig` docstring) plus Coulomb friction
+   (`contact_friction`, 0.25: Bullet's product of the bodies' 0.5) change the ego's velocity and yaw rate;
 4. the ego is moved out of the overlap along n (depth + 1 cm), its reported pose and its chassis alike.
 
 The crash still counts: the caller detects contacts (`contacts.agent_contacts`) before the response and
@@ -51,14 +51,21 @@ def _radius(axis: NDArray, u: NDArray, w: NDArray, hl: NDArray, hw: NDArray) -> 
     return hl * np.abs(np.sum(u * axis, -1)) + hw * np.abs(np.sum(w * axis, -1))
 
 
-def _corners(center: NDArray, u: NDArray, w: NDArray, hl: NDArray, hw: NDArray) -> NDArray:
-    """float[..., 4, 2] box corners."""
-    signs = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], np.float64)
-    return (
-        center[..., None, :]
-        + signs[:, 0, None] * (hl[..., None, None] * u[..., None, :])
-        + signs[:, 1, None] * (hw[..., None, None] * w[..., None, :])
-    )
+def _patch_centre(
+    ego_c: NDArray, other_c: NDArray, normal: NDArray, ego: tuple[NDArray, ...], other: tuple[NDArray, ...],
+    depth: NDArray,
+) -> NDArray:  # fmt: skip
+    """The centre of the contact patch [P, 2]: along the normal, the middle of the penetration; across it, the
+    middle of the overlap of the two boxes' extents (a face-on contact pushes through the centre of the shared
+    face, a corner contact at the corner)."""
+    tangent = np.stack([-normal[:, 1], normal[:, 0]], -1)
+    e_t, o_t = np.sum(ego_c * tangent, -1), np.sum(other_c * tangent, -1)
+    re, ro = _radius(tangent, *ego), _radius(tangent, *other)
+    lo, hi = np.maximum(e_t - re, o_t - ro), np.minimum(e_t + re, o_t + ro)
+    across = np.where(hi >= lo, 0.5 * (lo + hi), 0.5 * (e_t + o_t))
+    face = np.sum(other_c * normal, -1) + _radius(normal, *other)  # the hit car's face the ego presses into
+    along = face - 0.5 * depth
+    return along[:, None] * normal + across[:, None] * tangent
 
 
 def respond(
@@ -111,12 +118,8 @@ def respond(
     sign = np.sign(np.sum(delta[pick] * axis, -1))
     normal = axis * np.where(sign == 0, 1.0, sign)[:, None]
     ego_c = motion.xy[rows].astype(np.float64)
-    other_c = ego_c - delta[pick]
-    ego_corners = _corners(ego_c, u1[pick], w1[pick], hl1[pick], hw1[pick])
-    other_corners = _corners(other_c, u2[pick], w2[pick], hl2[pick], hw2[pick])
-    ego_tip = ego_corners[np.arange(len(rows)), np.argmin(np.sum(ego_corners * normal[:, None], -1), 1)]
-    other_tip = other_corners[np.arange(len(rows)), np.argmax(np.sum(other_corners * normal[:, None], -1), 1)]
-    point = np.where((k[pick] >= 2)[:, None], ego_tip, other_tip)
+    point = _patch_centre(ego_c, ego_c - delta[pick], normal, (u1[pick], w1[pick], hl1[pick], hw1[pick]),
+                          (u2[pick], w2[pick], hl2[pick], hw2[pick]), depth[pick])  # fmt: skip
     other_velocity = np.take(frame.vel.reshape(-1, 2), idx[pick], 0)
     return _impulse(motion, rows, point - ego_c, normal, depth[pick], other_velocity, config)
 

@@ -47,11 +47,21 @@ def export(bundles: list[Path], work: Path) -> list[str]:
         for i, layer in enumerate(layers):
             arrays[f"w{i}"] = layer.weight.detach().numpy().astype(np.float32)
             arrays[f"b{i}"] = layer.bias.detach().numpy().astype(np.float32)
-        name = path.resolve().name if path.resolve().name != "bundle" else path.resolve().parent.name
+        name = _name(path, names)
         np.savez(work / f"policy_{name}.npz", **arrays)
         names.append(name)
     (work / "policies.json").write_text(json.dumps({"policies": names, "bundles": [str(p) for p in bundles]}))
     return names
+
+
+def _name(path: Path, taken: list[str]) -> str:
+    """A short unique name for a bundle path: its first folder name that is not "bundle" / "results" / "run"."""
+    parts = [p for p in reversed(path.resolve().parts) if p not in ("bundle", "results", "run")]
+    name = parts[0] if parts else "policy"
+    k, unique = 2, name
+    while unique in taken:
+        unique, k = f"{name}_{k}", k + 1
+    return unique
 
 
 def numpy_actor(path: Path) -> Any:

@@ -15,7 +15,7 @@ from alignadv.scenario.synth.generate import synthesize
 from tests.records import check_record
 from tests.unit.expert.numpy_rule import flow_speed, turn_ahead
 
-RESULTS = Path(__file__).resolve().parents[3] / "results" / "expert"
+RESULTS = Path(__file__).resolve().parents[3] / "results" / "rule_expert"
 
 
 def _rates(n: int) -> tuple[float, float]:

@@ -75,7 +75,7 @@ def test_the_dataset_a_config_names_is_checked_before_anything_starts(tmp_path: 
 
 def test_left_out_keys_keep_the_dataclass_defaults() -> None:
     job = JobConfig.load(REPO_ROOT / "configs" / "td3_log_replay.yaml")
-    assert job.td3 == TD3Hyperparams(total_steps=200_000) and job.env == EnvSpec(observation="cat")
+    assert job.td3 == TD3Hyperparams(total_steps=100_000) and job.env == EnvSpec(observation="cat")
     doc = config_schema.JobDocument.model_validate({"td3": {"seed": 3}})
     assert config_schema.set_fields(doc.td3) == {"seed": 3} and config_schema.set_fields(doc.env) == {}
 

@@ -1,4 +1,4 @@
-"""The committed expert TD3 policies (results/experts/e1, e2): 500 k steps, loadable without Ray, distinct."""
+"""The committed expert TD3 policies (results/experts/e1, e2): 100 k steps, loadable without Ray, distinct."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ EXPERTS = Path(__file__).resolve().parents[3] / "results" / "experts"
 def test_expert_bundle_is_complete_and_final(name: str) -> None:
     curve = json.loads((EXPERTS / name / "curve.json").read_text())
     steps = [e["env_steps"] for e in curve["evals"]]
-    assert steps == list(range(0, 500_001, 25_000))  # every 25 k evaluation, to 500 k
+    assert steps == list(range(0, 100_001, 25_000))  # every 25 k evaluation, to 100 k (raycast dynamics)
     final = curve["evals"][-1]
     assert final["num_scenarios"] == 98 and final["rc"] > 0.9 and final["crash_rate"] < curve["evals"][0]["crash_rate"]
     bundle = PolicyBundle.load(EXPERTS / name / "bundle")

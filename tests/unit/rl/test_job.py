@@ -15,7 +15,7 @@ EXAMPLE = REPO_ROOT / "configs" / "td3_log_replay.yaml"
 
 def test_the_example_config_is_cats_td3_on_the_synthesised_train_split() -> None:
     job = JobConfig.load(EXAMPLE)
-    assert job.td3 == TD3Hyperparams(total_steps=200_000)  # every other value is CAT's default
+    assert job.td3 == TD3Hyperparams(total_steps=100_000)  # every other value is CAT's default
     assert (job.env.split, job.env.synth_n, job.env.observation, job.eval_split) == ("train", 480, "cat", "test")
     assert job.td3.eval_every_steps == 25_000 and job.td3.warmup_steps == 10_000
 
