@@ -190,7 +190,7 @@ def _fold(
     hit = agents[0]
     if config.contact_response and hit.any():  # as core.step; a row that hits a vehicle ends there
         motion = respond(frame, present, ego, motion, d, config, hit)
-        ego, d = moved_ego(batch, rows_w, motion, config), offsets(frame, motion.xy)
+        ego = moved_ego(batch, rows_w, motion, config)  # (d is not used again: the agent contacts are known)
         moved = localize(batch.route, motion.xy[hit], rows_w[hit])
         loc = Localization(*(_put(getattr(loc, f), hit, getattr(moved, f)) for f in Localization.__dataclass_fields__))
     o = outcome(batch, rows_w, t1, motion, frame, present, ego, d, loc, long_prev, config, agents)

@@ -125,3 +125,18 @@ def test_params_follow_the_config() -> None:
     slow = vehicle.step(c, np.array([[0.0, 1.0]], F32), light)[3]
     assert fast[0] > slow[0] > 0
     assert SimConfig().dynamics == "raycast" and SimConfig().raycast == P
+
+
+def test_threaded_kernel_equals_one_thread() -> None:
+    """Large batches step on all cores (`prange`); every row's result is the one-thread result bit for bit."""
+    rng = np.random.default_rng(3)
+    b = vehicle.PARALLEL_MIN_ROWS + 7
+    c = with_speed(settled(b, heading=0.2), 9.0)
+    a = rng.uniform(-1, 1, (b, 2)).astype(F32)
+    out_p, pose_p = np.empty_like(c), np.empty((b, 5), F32)
+    out_s, pose_s = np.empty_like(c), np.empty((b, 5), F32)
+    work = np.empty((b, vehicle._WORK))
+    vehicle._step_parallel(c, a, vehicle.kernel_params(P), out_p, pose_p, work)
+    vehicle._step_serial(c, a, vehicle.kernel_params(P), out_s, pose_s, work)
+    np.testing.assert_array_equal(out_p, out_s)
+    np.testing.assert_array_equal(pose_p, pose_s)
