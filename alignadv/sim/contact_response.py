@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from alignadv.sim.batch import AgentFrame
 from alignadv.sim.config import SimConfig
-from alignadv.sim.contacts import VEHICLE, Ego
+from alignadv.sim.contacts import Ego
 from alignadv.sim.dynamics import EgoMotion
 
 F32 = np.float32
@@ -70,27 +70,20 @@ def _patch_centre(
 
 def respond(
     frame: AgentFrame,
-    present: NDArray[np.bool_],
     ego: Ego,
     motion: EgoMotion,
     d: tuple[NDArray, NDArray, NDArray],
     config: SimConfig,
-    crashed: NDArray[np.bool_],
+    hits: NDArray[np.intp],
 ) -> EgoMotion:
-    """The motion after the response of the rows `crashed` [B] (those that overlap a vehicle: `contacts`'
-    crash_vehicle); other rows are returned unchanged."""
-    n = present.shape[1]
-    dx, dy, d2 = d
-    rows_in = np.flatnonzero(crashed)
-    if not len(rows_in):
-        return motion
-    reach = np.hypot(ego.half[rows_in, 0], ego.half[rows_in, 1])[:, None] + frame.radius[rows_in]
-    near = present[rows_in] & (frame.type[rows_in] == VEHICLE) & (d2[rows_in] < reach * reach)
-    sub_b, m = np.nonzero(near)
-    b = rows_in[sub_b]
-    idx = b * n + m
+    """The motion after the response to the overlapping (environment, vehicle) pairs `hits` (flat indices
+    b · N + m: `contacts.AgentContacts.vehicle_hits`); rows without a hit are returned unchanged."""
+    n = frame.valid.shape[1]
+    dx, dy, _ = d
+    idx = np.asarray(hits, np.intp)
     if not len(idx):
         return motion
+    b = idx // n
     delta = -np.stack([np.take(dx, idx), np.take(dy, idx)], -1).astype(np.float64)  # other -> ego
     u1, w1 = _axes(ego.cs[b, 0].astype(np.float64), ego.cs[b, 1].astype(np.float64))
     h2 = np.take(frame.heading, idx).astype(np.float64)

@@ -163,8 +163,18 @@ def _min_ttc(frame: AgentFrame, ego: Ego, config: SimConfig, p: _Pairs) -> NDArr
     return ttc
 
 
-AgentContacts = tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_], NDArray[np.int32], NDArray[np.float32]]
-"""(crash_vehicle, crash_human, crash_object, first collided slot or -1, min TTC) [B] each."""
+@dataclass(frozen=True)
+class AgentContacts:
+    """Ego vs agents at one step: crash_vehicle / crash_human / crash_object bool [B], the first collided slot
+    int32 [B] (-1: none), min TTC float32 [B] s, and `vehicle_hits` intp[H]: the flat indices b · N + m of every
+    overlapping (environment, VEHICLE) pair (what the contact response needs)."""
+
+    crash_vehicle: NDArray[np.bool_]
+    crash_human: NDArray[np.bool_]
+    crash_object: NDArray[np.bool_]
+    collided: NDArray[np.int32]
+    ttc: NDArray[np.float32]
+    vehicle_hits: NDArray[np.intp]
 
 
 def agent_contacts(
@@ -186,13 +196,14 @@ def agent_contacts(
     hit = close.subset(np.flatnonzero(sat_overlap(close.dx, close.dy, *_pair_boxes(frame, ego, close))))
     ttc = _min_ttc(frame, ego, config, p) if config.compute_ttc else np.full(nb, np.inf, F32)
     kind = np.take(frame.type, hit.idx)
-    crash_vehicle = np.bincount(hit.b[kind == VEHICLE], minlength=nb) > 0
+    vehicle = kind == VEHICLE
+    crash_vehicle = np.bincount(hit.b[vehicle], minlength=nb) > 0
     crash_human = np.bincount(hit.b[(kind == PEDESTRIAN) | (kind == CYCLIST)], minlength=nb) > 0
     crash_object = np.bincount(hit.b[kind == OTHER], minlength=nb) > 0
     collided = np.full(nb, -1, dtype=np.int32)
     rows_hit, first = np.unique(hit.b, return_index=True)
     collided[rows_hit] = hit.idx[first] - rows_hit * n
-    return crash_vehicle, crash_human, crash_object, collided, ttc
+    return AgentContacts(crash_vehicle, crash_human, crash_object, collided, ttc, hit.idx[vehicle])
 
 
 def boundary_contacts(
@@ -235,12 +246,12 @@ def contacts(
     `agents`: the agent half already computed (`agent_contacts`, e.g. before the contact response moved the ego)."""
     if agents is None:
         agents = agent_contacts(frame, present, ego, config, dx, dy, d2)
-    cv, ch, co, collided, ttc = agents
+    a = agents
     nb = len(rows)
     on_white = on_yellow = on_edge = np.zeros(nb, dtype=bool)
     if config.on_lane_line_check or config.out_of_road_on_road_edge:
         on_white, on_yellow, on_edge = boundary_contacts(batch, rows, ego, config)
-    return Contacts(cv, ch, co, collided, on_white, on_yellow, on_edge, ttc)
+    return Contacts(a.crash_vehicle, a.crash_human, a.crash_object, a.collided, on_white, on_yellow, on_edge, a.ttc)
 
 
 def road_edge_distance(

@@ -196,8 +196,8 @@ def _evaluate(batch: ScenarioBatch, state: SimState, motion: EgoMotion, config: 
     d = offsets(frame, motion.xy)
     present = presence(frame, state.present, state.eligible, ego, config, *d) & (state.t + 1 <= last)[:, None]
     agents = agent_contacts(frame, present, ego, config, *d)
-    if config.contact_response and agents[0].any():  # the pushed ego: its box and route position move with it
-        motion = respond(frame, present, ego, motion, d, config, agents[0])
+    if config.contact_response and len(agents.vehicle_hits):  # the pushed ego: its box and route position move
+        motion = respond(frame, ego, motion, d, config, agents.vehicle_hits)
         ego = moved_ego(batch, rows, motion, config)  # (d is not used again: the agent contacts are known)
     loc = localize(batch.route, motion.xy, rows)
     return outcome(batch, rows, t1, motion, frame, present, ego, d, loc, state.route_long, config, agents)

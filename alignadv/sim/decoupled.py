@@ -187,9 +187,9 @@ def _fold(
     present = _presence(frame, state, ego, config, d, (t_prev.reshape(-1) + 1 <= last_w), w)
     long_prev = np.concatenate([state.route_long, loc.long[:-b]]) if w > 1 else state.route_long
     agents = agent_contacts(frame, present, ego, config, *d)
-    hit = agents[0]
-    if config.contact_response and hit.any():  # as core.step; a row that hits a vehicle ends there
-        motion = respond(frame, present, ego, motion, d, config, hit)
+    hit = agents.crash_vehicle
+    if config.contact_response and len(agents.vehicle_hits):  # as core.step; a row that hits a vehicle ends there
+        motion = respond(frame, ego, motion, d, config, agents.vehicle_hits)
         ego = moved_ego(batch, rows_w, motion, config)  # (d is not used again: the agent contacts are known)
         moved = localize(batch.route, motion.xy[hit], rows_w[hit])
         loc = Localization(*(_put(getattr(loc, f), hit, getattr(moved, f)) for f in Localization.__dataclass_fields__))
