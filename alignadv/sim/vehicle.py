@@ -55,8 +55,10 @@ POS, QUAT, VEL, ANG = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13)
 KernelParams = namedtuple("KernelParams", [f.name for f in fields(RaycastVehicle)])  # type: ignore[misc]
 """The kernel's constants: RaycastVehicle's fields, by name, as floats (numba reads namedtuples natively)."""
 _WORK = 40  # float64 scratch values per row: ten per-wheel arrays of 4
-PARALLEL_MIN_ROWS = 256
-"""Batches at least this large step on all cores (numba `prange`, ~1.7x on 2 cores); smaller ones on one thread."""
+PARALLEL_MIN_ROWS = 1 << 30
+"""Batches at least this large would step on all cores (`_step_parallel`, numba `prange`): 1.7x faster on an idle
+2-core machine, but 2–4x slower when another process holds a core (measured here with a test run or a second
+training beside it), so it is off by default; set it (e.g. 256) on a dedicated machine."""
 FASTMATH = True
 """The kernel compiles with fastmath (contractions, reciprocals): ~35 % faster, float32 results unchanged on the
 probe runs and the tests (`benchmarks/bench_vehicle.py`); deterministic for a given machine and numba build."""

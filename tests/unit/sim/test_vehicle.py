@@ -128,9 +128,10 @@ def test_params_follow_the_config() -> None:
 
 
 def test_threaded_kernel_equals_one_thread() -> None:
-    """Large batches step on all cores (`prange`); every row's result is the one-thread result bit for bit."""
+    """The threaded kernel (`prange`, for large batches on a dedicated machine) gives every row's one-thread result
+    bit for bit."""
     rng = np.random.default_rng(3)
-    b = vehicle.PARALLEL_MIN_ROWS + 7
+    b = 263
     c = with_speed(settled(b, heading=0.2), 9.0)
     a = rng.uniform(-1, 1, (b, 2)).astype(F32)
     out_p, pose_p = np.empty_like(c), np.empty((b, 5), F32)
