@@ -96,3 +96,9 @@ class EnvUsageError(AlignADVError, ValueError):
     """A gymnasium environment was called the wrong way (bad action, option, mask; stepping a finished episode)."""
 
     exit_code = 12
+
+
+class RunDirError(AlignADVError):
+    """A training run folder cannot be used as asked (it already holds a run and --resume was not given)."""
+
+    exit_code = 13

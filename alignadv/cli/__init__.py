@@ -8,8 +8,10 @@ that report figures take `--json` and then print exactly one JSON document on st
 from __future__ import annotations
 
 import sys
+from typing import Annotated, Any
 
 import typer
+import typer.core
 
 try:  # typer >= 0.2x carries its own copy of click
     from typer._click import exceptions as _cli_errors
@@ -22,6 +24,29 @@ from alignadv.cli import render as _render
 from alignadv.cli import rl as _rl
 from alignadv.errors import AlignADVError
 
+_option_type = typer.core.TyperOption.display_type_rich
+
+
+def _flag_type(self: typer.core.TyperOption, ctx: Any) -> str | None:
+    """No '<bool>' after an on/off flag in the rich help (typer's plain help omits it too)."""
+    if self.is_flag and not self.count:
+        return None
+    return _option_type(self, ctx)
+
+
+typer.core.TyperOption.display_type_rich = _flag_type  # type: ignore[method-assign]
+
+
+def version_text() -> str:
+    """'alignadv <version>' of the installed package."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return f"alignadv {version('alignadv')}"
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree without an install
+        return "alignadv (not installed)"
+
+
 app = typer.Typer(
     name="alignadv",
     help="AlignADV: solvable adversarial scenarios and capability-aligned curricula for driving policies.",
@@ -29,6 +54,23 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        typer.echo(version_text())
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", help="Print the version and exit.", is_eager=True, callback=_show_version)
+    ] = False,
+) -> None:
+    """AlignADV: solvable adversarial scenarios and capability-aligned curricula for driving policies."""
+
+
 app.add_typer(_data.app, name="data")
 app.command("render")(_render.render)
 _expert.register(app)
@@ -43,7 +85,7 @@ def main() -> None:
     """Console-script entry point: run the app; every failure is one `error: ...` line on stderr.
 
     Exit codes: 0 success; `EXIT_PARTIAL` (20) a directory import that skipped some files; 2 a
-    usage error (unknown option, bad value); an `AlignADVError`'s own `exit_code` (3-12, see
+    usage error (unknown option, bad value); an `AlignADVError`'s own `exit_code` (3-13, see
     `alignadv.errors`); 1 an operating-system error (permission denied, disk full); 130 interrupted.
     Nothing prints a traceback: a failure that is none of these is a bug and keeps its traceback.
     """

@@ -6,9 +6,10 @@ default; `--train/--test` or `--test-fraction`) and a report (configuration, fam
 data-quality totals, interaction statistics, wall time) in the manifest. `compare SYNTH_DIR
 REAL_DIR` computes the realism features of both sets (`alignadv.scenario.realism`), writes
 realism.json / realism.md / realism_histograms.png (plus the data-quality rates of both sets) under
-`--out`, and prints the Wasserstein table. Commands only parse flags, call the core and print; with
-`--json` exactly one JSON document goes to stdout. Bad arguments exit non-zero with one line, and
-`--out` is checked (`dataset.prepare_target`) before any synthesis starts.
+`--out` (default `<runs_dir>/data/compare`; the recorded report in results/data/ changes only with an
+explicit `--out results/data`), and prints the Wasserstein table. Commands only parse flags, call the
+core and print; with `--json` exactly one JSON document goes to stdout. Bad arguments exit non-zero
+with one line, and `--out` is checked (`dataset.prepare_target`) before any synthesis starts.
 """
 
 from __future__ import annotations
@@ -158,9 +159,10 @@ def _realism_table(rows: dict[str, dict[str, Any]]) -> Table:
 def compare_command(
     synth_dir: Annotated[Path, typer.Argument(metavar="SYNTH_DIR", help="Synthesised dataset folder.")],
     real_dir: Annotated[Path, typer.Argument(metavar="REAL_DIR", help="Imported real dataset folder.")],
-    out: Annotated[Path, typer.Option("--out", metavar="DIR", help="Folder for the report files.")] = Path(
-        "results/data"
-    ),
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", metavar="DIR", help="Folder for the report files (default: <runs_dir>/data/compare)."),
+    ] = None,
     real_source: Annotated[
         str, typer.Option("--real-source", help="Real scenarios to use: a source name or 'all'.")
     ] = "waymo",
@@ -180,6 +182,10 @@ def compare_command(
         "synthetic": summarize_quality(check_scenario(s) for s in synth),
         "real": summarize_quality(check_scenario(s) for s in real),
     }
+    if out is None:
+        from alignadv.settings import get_settings, resolve_path
+
+        out = resolve_path(get_settings().runs_dir) / "data" / "compare"
     paths = write_report(report, out, extra={"quality": quality})
     doc = report.to_json() | {"quality": quality, "files": {k: str(v) for k, v in paths.items()}}
     if json_output:

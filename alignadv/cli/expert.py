@@ -5,12 +5,15 @@ files, or one scenario file. Each scenario is evaluated on its unperturbed log a
 `--candidates K > 0`, on K stand-in adversarial candidates (`alignadv.expert.candidates`) too.
 Prints a rich summary (rates of collision, RC >= η_rc, rule / ensemble solvability, expert
 disagreements, per-scenario rows) on stderr, or exactly one JSON document on stdout with
-`--json`; `--gif` renders the rule expert's rollouts (unperturbed log) of the first `--gif-limit`
-scenarios via `alignadv.sim.render_rollout`. Wired into the app by `register(app)`.
+`--json`; `--gif` renders the rule expert's rollouts of the first `--gif-limit` scenarios via
+`alignadv.sim.render_rollout`, on candidate `--gif-candidate` (0: the unperturbed log), with the
+adversary highlighted and named and the title saying what is shown (rule expert rollout, which
+candidate, the verdict). Wired into the app by `register(app)`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -102,21 +105,48 @@ def _print(doc: dict[str, Any]) -> None:
     err_console.print(table)
 
 
-def _gifs(scenarios: list[Scenario], out: Path, limit: int) -> list[str]:
-    """The rule expert's rollout of the first `limit` scenarios as GIFs under `out`."""
+def gif_caption(j: int, adversary: str | None, collision: bool, rc: float, solvable: bool) -> str:
+    """What an expert GIF shows: whose rollout, which candidate, the adversary and the rule verdict."""
+    which = "candidate 0 (the logged future)" if j == 0 else f"candidate {j} (perturbed future)"
+    adv = f"adversary {adversary}" if adversary else "no adversary (no vehicle valid at the current frame)"
+    verdict = "solvable" if solvable else "not solvable"
+    crash = "collision" if collision else "no collision"
+    return f"rule expert rollout · {which} · {adv} · verdict: {verdict} (RC {rc:.2f}, {crash})"
+
+
+def _gifs(
+    scenarios: list[Scenario], cands: list[list[Any]], verdicts: Any, out: Path, limit: int, j: int, view: str,
+    size: float,
+) -> list[str]:  # fmt: skip
+    """The rule expert's rollout on candidate `j` of the first `limit` scenarios, as GIFs under `out`."""
     from alignadv.expert.config import ExpertConfig
     from alignadv.expert.context import ExpertContext
     from alignadv.expert.rule import RuleExpert
     from alignadv.scenario.folders import inside
+    from alignadv.scenario.stats import adversary_candidate
+    from alignadv.scenario.types import apply_variant
     from alignadv.sim.batch import ScenarioBatch
     from alignadv.sim.render_rollout import record_rollout, render_rollout_gif
 
+    rule = verdicts.by_expert["rule"]
     paths = []
-    for s in scenarios[:limit]:
+    for i, base in enumerate(scenarios[:limit]):
+        variant = cands[i][j]
+        s = base if variant is None else apply_variant(base, variant)
+        adversary = s.agents.ids.index(variant.adversary_id) if variant is not None else adversary_candidate(s)
         batch = ScenarioBatch.from_scenarios([s])  # the same batch record_rollout builds
         expert = RuleExpert(batch, ExpertContext.build(batch, [s], ExpertConfig()))
-        path = render_rollout_gif(record_rollout(s, expert), inside(out, f"{s.id}.expert.gif"))
-        paths.append(str(path))
+        name = None if adversary is None else s.agents.ids[adversary]
+        caption = gif_caption(
+            j if variant is not None else 0,
+            name,
+            bool(rule.collision[i, j]),
+            float(rule.route_completion[i, j]),
+            bool(rule.solvable[i, j]),
+        )
+        rollout = dataclasses.replace(record_rollout(s, expert), highlight=adversary, caption=caption)
+        target = inside(out, f"{s.id}.expert.gif" if j == 0 else f"{s.id}.candidate{j}.expert.gif")
+        paths.append(str(render_rollout_gif(rollout, target, view=view, size_m=size)))
     return paths
 
 
@@ -130,20 +160,32 @@ def eval_command(
     ensemble: Annotated[bool, typer.Option("--ensemble/--rule-only", help="Also run the search expert.")] = True,
     gif: Annotated[bool, typer.Option("--gif", help="Render the rule expert's rollouts as GIFs.")] = False,
     gif_limit: Annotated[int, typer.Option("--gif-limit", help="At most this many GIFs.")] = 4,
+    gif_candidate: Annotated[
+        int, typer.Option("--gif-candidate", min=0, help="Candidate the GIFs show (0: the unperturbed log).")
+    ] = 0,
+    view: Annotated[
+        str, typer.Option("--view", help="'follow': a --size m window that moves with the ego; 'full': the whole path.")
+    ] = "follow",
+    size: Annotated[float, typer.Option("--size", metavar="METRES", help="Side of the follow window.")] = 80.0,
     out: Annotated[Path | None, typer.Option("--out", help="GIF folder (default: <runs_dir>/expert).")] = None,
     json_output: Annotated[bool, typer.Option("--json", help="Print one JSON document.")] = False,
 ) -> None:
     """Evaluate the experts on DATASET and print the solvability summary."""
     from alignadv.expert.candidates import perturbed_candidates
     from alignadv.expert.evaluate import evaluate
+    from alignadv.scenario.render_view import check_view
 
+    if gif:
+        check_view(view, size)
+        if gif_candidate > candidates:
+            raise typer.BadParameter(f"{gif_candidate} > --candidates {candidates}", param_hint="--gif-candidate")
     scenarios = load_scenarios(dataset, split)
     cands = [[None, *perturbed_candidates(s, candidates + 1)[1:]] for s in scenarios]
     verdicts = evaluate(scenarios, cands, ensemble=ensemble)
     doc = _summary(scenarios, verdicts, len(cands[0]))
     if gif:
         folder = out if out is not None else resolve_path(get_settings().runs_dir) / "expert"
-        doc["gifs"] = _gifs(scenarios, folder, gif_limit)
+        doc["gifs"] = _gifs(scenarios, cands, verdicts, folder, gif_limit, gif_candidate, view, size)
     if json_output:
         print_json(doc)
     else:

@@ -119,6 +119,8 @@ class PolicyBundle:
     observation_space: gym.spaces.Box
     action_space: gym.spaces.Box
     meta: dict[str, Any] = field(default_factory=dict)
+    source: str = ""
+    """The folder it was loaded from (named in errors)."""
 
     @classmethod
     def load(cls, path: str | Path) -> PolicyBundle:
@@ -158,14 +160,37 @@ class PolicyBundle:
             raise PolicyBundleError(str(folder), problem)
         obs_space = space_from_json(doc.observation_space.model_dump())
         act_space = space_from_json(doc.action_space.model_dump())
-        return cls(actor, qf, qf_twin, obs_space, act_space, dict(doc.meta))
+        return cls(actor, qf, qf_twin, obs_space, act_space, dict(doc.meta), str(folder))
 
     @property
     def obs_dim(self) -> int:
         return int(np.prod(self.observation_space.shape))
 
+    @property
+    def observation_preset(self) -> str | None:
+        """The env's observation preset the policy was trained with (meta.env_spec.observation), if recorded."""
+        spec = self.meta.get("env_spec")
+        preset = spec.get("observation") if isinstance(spec, dict) else None
+        return preset if isinstance(preset, str) else None
+
+    def check_obs_dim(self, dim: int, what: str = "the env") -> None:
+        """PolicyBundleError (one line naming both shapes) unless `dim` is this policy's observation size."""
+        if dim != self.obs_dim:
+            preset = f", observation preset {self.observation_preset!r}" if self.observation_preset else ""
+            raise PolicyBundleError(
+                self.source or "policy bundle",
+                f"the policy takes observations of shape ({self.obs_dim},){preset}, but {what} gives ({dim},); "
+                "build the env with alignadv.rl.env_adapter.make_env_for(bundle)",
+            )
+
     def _obs(self, obs: np.ndarray | torch.Tensor) -> torch.Tensor:
         x = torch.as_tensor(obs, dtype=torch.float32)
+        if x.ndim == 1:
+            x = x[None]
+        if x.ndim < 2 or int(np.prod(x.shape[1:])) != self.obs_dim:
+            self.check_obs_dim(
+                int(np.prod(x.shape[1:])) if x.ndim >= 2 else 0, f"an observation batch of shape {tuple(x.shape)}"
+            )
         return x.reshape(x.shape[0], self.obs_dim)
 
     @torch.no_grad()

@@ -9,10 +9,17 @@ alias is a `ConfigError` whose one line names the file, the key and what was exp
 holds no defaults: a key left out keeps the dataclass default, so `TD3Hyperparams` stays the one
 place of the paper's numbers (a test keeps the field names of both in step). `check_inputs` then
 checks what the config points at (the dataset and its splits). No Ray, no torch.
+
+Command-line overrides (`alignadv train --set td3.batch_size=64`, repeatable) are merged into the
+document before validation (`apply_overrides`), so they are typed and checked exactly like the
+file: the value is read as a YAML scalar or flow list (`64`, `3e-4`, `[64, 64]`, `null`, `cat`) and
+an unknown key or bad value is one `ConfigError` line naming the `--set` item.
 """
 
 from __future__ import annotations
 
+import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -145,8 +152,47 @@ def _parse_yaml(text: str, where: str) -> Any:
         raise ConfigError(f"{where}{line}: not valid YAML ({' '.join(str(problem).split())})") from None
 
 
-def read_job_document(path: str | Path) -> JobDocument:
-    """Read and validate a config file; raises ConfigError (one line naming the file) on any problem."""
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+"""A float YAML 1.1 reads as a string (`3e-4`, `1e5`): read as a number."""
+
+
+def parse_override(item: str) -> tuple[str, str, Any]:
+    """`"td3.batch_size=64"` -> ("td3", "batch_size", 64); raises ConfigError naming the item."""
+    where = f"--set {item}"
+    name, sep, text = item.partition("=")
+    parts = name.strip().split(".")
+    if not sep or len(parts) != 2 or not all(parts):
+        raise ConfigError(
+            f"{where}: expected SECTION.KEY=VALUE, e.g. td3.batch_size=64 (sections: {', '.join(SECTIONS)})"
+        )
+    section, key = parts
+    if section not in SECTIONS:
+        raise ConfigError(f"{where}: unknown section '{section}' (sections: {', '.join(SECTIONS)})")
+    value = _parse_yaml(text, where) if text.strip() else ""
+    if isinstance(value, str) and _NUMBER.fullmatch(value.strip()):
+        value = float(value)
+    if isinstance(value, dict):
+        raise ConfigError(f"{where}: a value is a scalar or a list, not a mapping")
+    return section, key, value
+
+
+def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> tuple[dict[str, Any], dict[tuple[str, str], str]]:
+    """`doc` with every `--set` item applied (later items win) and {(section, key): item} for error messages."""
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in doc.items()}
+    origin: dict[tuple[str, str], str] = {}
+    for item in overrides:
+        section, key, value = parse_override(item)
+        target = out.setdefault(section, {})
+        if not isinstance(target, dict):
+            raise ConfigError(f"--set {item}: section '{section}' of the config is not a mapping")
+        target[key] = value
+        origin[(section, key)] = item
+    return out, origin
+
+
+def read_job_document(path: str | Path, overrides: Sequence[str] = ()) -> JobDocument:
+    """Read and validate a config file (with `--set` overrides merged in); raises ConfigError (one
+    line naming the file, or the `--set` item that is wrong) on any problem."""
     path = Path(path)
     if path.is_dir():
         raise ConfigError(f"{path} is a folder, not a config file")
@@ -176,10 +222,13 @@ def read_job_document(path: str | Path) -> JobDocument:
         top = type(doc).__name__
         raise ConfigError(f"{path}: expected sections {', '.join(SECTIONS)} at the top level, got a {top}")
     doc = {k: ({} if v is None else v) for k, v in doc.items()}  # an empty `td3:` section is no section
+    doc, origin = apply_overrides(doc, overrides)
     try:
         return JobDocument.model_validate(doc)
     except ValidationError as exc:
-        raise ConfigError(f"{path}: {_describe(exc)}") from None
+        loc = tuple(str(p) for p in exc.errors()[0]["loc"][:2])
+        item = origin.get((loc[0], loc[1])) if len(loc) == 2 else None
+        raise ConfigError(f"{f'--set {item}' if item else path}: {_describe(exc)}") from None
 
 
 def set_fields(section: BaseModel) -> dict[str, Any]:
@@ -187,21 +236,36 @@ def set_fields(section: BaseModel) -> dict[str, Any]:
     return {k: getattr(section, k) for k in section.model_fields_set}
 
 
-def check_inputs(dataset_dir: str | None, splits: list[str | None], where: str) -> None:
-    """The dataset a config names exists and has the splits it uses (synthesised: train / test)."""
-    if dataset_dir is None:
-        have = {"train", "test"}
-    else:
-        from alignadv.scenario.dataset import read_manifest
+def check_inputs(dataset_dir: str | None, splits: Sequence[str | None], where: str) -> None:
+    """The dataset a config names exists and has the splits it uses (synthesised: train / test).
 
-        try:
-            have = set(read_manifest(dataset_dir).splits)
-        except AlignADVError as exc:
-            raise ConfigError(f"{where}: env.dataset_dir: {exc}") from None
+    A folder of ScenarioNet pickles counts as a dataset without splits (`split: null` uses all of
+    it; it is imported into the cache when the env is built, `env_pool.dataset_folder`).
+    """
+    have = dataset_splits(dataset_dir, where)
     for split in splits:
         if split is not None and split not in have:
             source = dataset_dir or "the synthesised default set"
-            raise ConfigError(f"{where}: split '{split}' is not in {source} (splits: {', '.join(sorted(have))})")
+            listed = ", ".join(sorted(have)) if have else "none: use split null / --split all for every scenario"
+            raise ConfigError(f"{where}: split '{split}' is not in {source} (splits: {listed})")
+
+
+def dataset_splits(dataset_dir: str | None, where: str) -> set[str]:
+    """The split names of a dataset folder (the synthesised default set: train, test; ScenarioNet: none)."""
+    if dataset_dir is None:
+        return {"train", "test"}
+    from alignadv.scenario.dataset import read_manifest
+    from alignadv.scenario.manifest import MANIFEST_NAME
+
+    folder = Path(dataset_dir)
+    if not (folder / MANIFEST_NAME).is_file() and folder.is_dir() and any(folder.rglob("*.pkl")):
+        return set()
+    try:
+        return set(read_manifest(dataset_dir).splits)
+    except AlignADVError as exc:
+        from alignadv.sim.env_pool import IMPORT_HINT
+
+        raise ConfigError(f"{where}: env.dataset_dir: {exc}; {IMPORT_HINT}") from None
 
 
 def env_spec_from_meta(meta: dict[str, Any], where: str) -> Any:

@@ -8,7 +8,8 @@ EnvRunner's own process (no B processes). Autoreset is gymnasium's NEXT_STEP, wh
 
 `env_config` keys (all JSON-able except an optional sampler object; `EnvSpec` writes them):
 - `num_envs`      B sub-environments (RLlib passes `num_envs_per_env_runner`);
-- `dataset_dir`   a dataset folder (`alignadv data synth/import`), with `split` ("train"/"test"/None);
+- `dataset_dir`   a dataset folder (`alignadv data synth/import`) or a folder of ScenarioNet pickles
+  (imported once into `<runs_dir>/cache/`), with `split` ("train"/"test"/None for all);
 - otherwise the synthesised default set `synthesize(synth_n, synth_seed)` cut into the same
   stratified train/test split as `alignadv data synth --n synth_n --seed synth_seed` (382 / 98 of 480);
   only the scenarios of the chosen split are synthesised (~15 s for the 382 training scenarios);
@@ -16,6 +17,8 @@ EnvRunner's own process (no B processes). Autoreset is gymnasium's NEXT_STEP, wh
 - `sampler`       the scenario sampler hook: a registered name ("uniform", default), a `ScenarioSampler`,
   or a callable `(worker_index: int) -> ScenarioSampler` (e.g. a curriculum); `set_sampler` swaps it
   on all EnvRunners of a running algorithm.
+
+`alignadv.rl.bundle_env.make_env_for(bundle)` builds the gymnasium env a policy bundle was trained on.
 """
 
 from __future__ import annotations
@@ -74,8 +77,9 @@ class EnvSpec:
 def _load_scenarios(dataset_dir: str | None, split: str | None, synth_n: int, synth_seed: int) -> ScenarioSet:
     if dataset_dir is not None:
         from alignadv.scenario.dataset import load_dataset
+        from alignadv.sim.env_pool import dataset_folder
 
-        return ScenarioSet(load_dataset(dataset_dir, split=split))
+        return ScenarioSet(load_dataset(dataset_folder(dataset_dir), split=split))
     return ScenarioSet(synth_split(synth_n, synth_seed, split))
 
 

@@ -68,14 +68,22 @@ def evaluate_policy(
     sim_config: SimConfig | None = None,
     gif: int = 0,
     gif_dir: str | Path | None = None,
+    gif_view: str = "follow",
+    gif_size_m: float = 80.0,
+    name: str = "policy",
 ) -> EvalReport:
-    """One deterministic episode per scenario; summary + rows (+ `gif` GIFs under `gif_dir`)."""
+    """One deterministic episode per scenario; summary + rows (+ `gif` GIFs under `gif_dir`, drawn with
+    `gif_view` / `gif_size_m` and captioned with the policy's `name` and each episode's outcome).
+
+    A bundle whose observation size differs from the preset's is refused (PolicyBundleError, one line)."""
     started = time.perf_counter()
     act = bundle_policy(policy) if isinstance(policy, PolicyBundle) else policy
     cfg = sim_config or SimConfig()
     pool = ScenarioPool(scenarios, cfg, resolve_observation(observation))
     if pool.observer is None:
         raise ValueError("evaluation needs an observation preset")
+    if isinstance(policy, PolicyBundle):
+        policy.check_obs_dim(pool.obs_dim, f"the observation preset {observation!r}")
     state = core.reset(pool.batch, cfg, rows=np.arange(len(pool.ids), dtype=np.int32), record_trace=gif > 0)
     crashes: list[list[tuple[int, int]]] = [[] for _ in pool.ids]
     while not state.done.all():
@@ -86,7 +94,7 @@ def evaluate_policy(
     rows = episode_metrics(state).records(pool.ids)
     summary = {name: float(np.mean([r[key] for r in rows])) for name, key in SUMMARY_KEYS.items()}
     summary["num_scenarios"] = float(len(rows))
-    gifs = _write_gifs(state, pool, crashes, gif, gif_dir) if gif > 0 else []
+    gifs = _write_gifs(state, pool, crashes, rows, gif, gif_dir, (gif_view, gif_size_m, name)) if gif > 0 else []
     return EvalReport(summary, rows, gifs, time.perf_counter() - started)
 
 
@@ -99,17 +107,29 @@ def _note_crashes(crashes: list[list[tuple[int, int]]], info: Any, state: Any, p
 
 
 def _write_gifs(
-    state: Any, pool: ScenarioPool, crashes: list[list[tuple[int, int]]], n: int, gif_dir: str | Path | None
+    state: Any,
+    pool: ScenarioPool,
+    crashes: list[list[tuple[int, int]]],
+    rows: list[dict[str, Any]],
+    n: int,
+    gif_dir: str | Path | None,
+    how: tuple[str, float, str],
 ) -> list[str]:
+    from alignadv.scenario.folders import inside
     from alignadv.sim.render_rollout import Rollout, render_rollout_gif
 
     if gif_dir is None:
         raise ValueError("gif > 0 needs gif_dir")
     assert state.trace is not None
+    view, size_m, name = how
     out = []
     for i, s in enumerate(pool.scenarios[:n]):
         trace = state.trace[i, : s.num_frames].copy()
         simulated = np.flatnonzero(np.all(np.isfinite(trace), axis=1))
-        r = Rollout(s, trace, tuple(crashes[i]), int(simulated[0]), int(simulated[-1]))
-        out.append(str(render_rollout_gif(r, Path(gif_dir) / f"{s.id}.gif")))
+        row = rows[i]
+        outcome = "crash" if row["crash"] else ("success" if row["success"] else "no crash")
+        caption = f"{name} (deterministic) · {outcome} · RC {row['route_completion']:.2f} · reward {row['reward']:.1f}"
+        r = Rollout(s, trace, tuple(crashes[i]), int(simulated[0]), int(simulated[-1]), caption=caption)
+        path = render_rollout_gif(r, inside(Path(gif_dir), f"{s.id}.gif"), view=view, size_m=size_m)
+        out.append(str(path))
     return out

@@ -2,7 +2,8 @@
 
 A full RLlib checkpoint of a long run carries the replay buffer (~(2D + A + 2)·4 B per row, ~0.9 GB
 at 1e6 rows of the 112-float "cat" observation); it stays under `run_dir/checkpoints/` (gitignored).
-A *resume point* (`<results_dir>/resume_point/`, ~4 MB) keeps what cannot be re-collected:
+A *resume point* (`resume_point/`, ~4 MB; written into the run dir at every evaluation, and into
+the job's recorded `results_dir` when publishing) keeps what cannot be re-collected:
 - `state.pt`: the learner group's state (actor, twin critics, their targets, both Adam states, the
   critic-update counter that phases the policy delay), as torch tensors (`weights_only` load);
 - `counters.json`: env steps, fractional updates owed, iteration, the job config.
@@ -97,29 +98,42 @@ def refill(algo: Any, steps: int) -> int:
     return added
 
 
-def build(config: Any, job: Any, *, resume: bool, log: Callable[[str], None] = print) -> tuple[Any, str]:
-    """A TD3 for `job`: fresh, or resumed from the newest full checkpoint, else from the resume point.
-
-    Returns (algo, source) with source "fresh", "checkpoint:<path>" or "resume_point:<path> (+N refill)".
-    Refuses to start fresh over an existing run (checkpoints present) unless `resume`.
+def build(config: Any, job: Any, *, resume: bool, log: Callable[[str], None] = print) -> tuple[Any, str, Path]:
+    """A TD3 for `job`: fresh, or (with `resume`) restored from the most advanced of: the newest full
+    checkpoint in the run dir, the run dir's resume point, the recorded `results_dir`'s resume point
+    (ties in that order). Returns (algo, source, curve folder) with source "fresh",
+    "checkpoint:<path>" or "resume_point:<path> (+N refill steps)"; the curve folder is where the
+    curve to continue lives. Reading a recorded resume point never writes to its folder.
     """
     from alignadv.rl.train import checkpoint_dirs
 
-    full = checkpoint_dirs(job.run_dir)
-    point = Path(job.results_dir) / DIRNAME if job.results_dir else None
-    if full and not resume:
-        raise FileExistsError(f"{job.run_dir} already has checkpoints; pass --resume or use another --run-dir")
+    run_dir = Path(job.run_dir)
     algo = config.build_algo()
-    point_steps = _point_steps(point) if resume and point is not None else -1
-    if resume and full and int(full[-1].name.removeprefix("step_")) >= point_steps:
-        algo.restore_from_path(full[-1])
-        return algo, f"checkpoint:{full[-1]}"
-    if resume and point is not None and point_steps >= 0:
-        restore(algo, point)
-        log(f"resume point at {algo.env_steps} env steps; re-filling the replay buffer ({job.refill_steps} steps)")
-        added = refill(algo, job.refill_steps) if algo.env_steps > 0 else 0
-        return algo, f"resume_point:{point} (+{added} refill steps)"
-    return algo, "fresh"
+    if not resume:
+        return algo, "fresh", run_dir
+    candidates: list[tuple[int, int, Path]] = []
+    full = checkpoint_dirs(run_dir)
+    if full:
+        candidates.append((int(full[-1].name.removeprefix("step_")), 2, full[-1]))
+    folders = [(1, run_dir / DIRNAME)] + ([(0, Path(job.results_dir) / DIRNAME)] if job.results_dir else [])
+    for rank, folder in folders:
+        steps = _point_steps(folder)
+        if steps >= 0:
+            candidates.append((steps, rank, folder))
+    if not candidates:
+        log(f"--resume: nothing to resume in {run_dir} or the job's results_dir; starting fresh")
+        return algo, "fresh", run_dir
+    _, rank, path = max(candidates)
+    curve_dir = run_dir if rank > 0 or not job.results_dir else Path(job.results_dir)
+    if rank > 0 and not (run_dir / "curve.json").exists() and job.results_dir:
+        curve_dir = Path(job.results_dir)
+    if rank == 2:
+        algo.restore_from_path(path)
+        return algo, f"checkpoint:{path}", curve_dir
+    restore(algo, path)
+    log(f"resume point at {algo.env_steps} env steps; re-filling the replay buffer ({job.refill_steps} steps)")
+    added = refill(algo, job.refill_steps) if algo.env_steps > 0 else 0
+    return algo, f"resume_point:{path} (+{added} refill steps)", curve_dir
 
 
 def _point_steps(point: Path) -> int:

@@ -17,6 +17,7 @@ to SAC: `get_default_rl_module_spec` and `get_default_learner_class` return TD3'
    `LearnerGroup.update(batch=...)` call with `minibatch_size = train_batch_size_per_learner`,
    i.e. K uniform minibatches of N transitions go straight to the Learner (no learner connector).
 4. New actor weights are synced to the EnvRunners (`inference_only=True`: actor only).
+5. `round_hook()`, if set, is called (a job's live progress display; never part of the state).
 
 Checkpoints (`save_to_path` / `restore_from_path`, local paths): RLlib's components (learner
 group with module + optimizer states + TD3 update counter, env runner, metrics) plus this
@@ -30,6 +31,7 @@ bootstrap target — it is simply never continued).
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -192,6 +194,8 @@ class TD3(SAC):
         super().setup(config)
         self.env_steps = 0
         """Env steps sampled over the whole run (restored from checkpoints)."""
+        self.round_hook: Callable[[], None] | None = None
+        """Called after every sampling round (+ its updates), e.g. to refresh a progress display."""
         self._updates_owed = 0.0
         action_space = self.env_runner_group.get_spaces()[DEFAULT_MODULE_ID][1]
         self._action_bounds = (np.asarray(action_space.low), np.asarray(action_space.high))
@@ -210,6 +214,11 @@ class TD3(SAC):
         return self.local_replay_buffer
 
     def training_step(self) -> None:
+        self._training_round()
+        if self.round_hook is not None:
+            self.round_hook()
+
+    def _training_round(self) -> None:
         cfg = self.config
         warmup = self.env_steps < cfg.num_steps_sampled_before_learning_starts
         with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):

@@ -29,7 +29,7 @@ KEEP_CHECKPOINTS = 2
 
 
 def init_ray(num_cpus: int = 2, **kwargs: Any) -> float:
-    """Start (or join) a local Ray; returns the start-up time in seconds."""
+    """Start (or join) a local Ray; returns the start-up time in seconds (its own logs at WARNING)."""
     import ray
 
     torch.set_num_threads(1)
@@ -112,9 +112,21 @@ def _crossed(before: int, after: int, every: int) -> bool:
     return after // every > before // every
 
 
+def env_stats(algo: TD3) -> dict[str, float]:
+    """Crash rate and RC of the training envs' last finished episodes (`AlignADVVectorEnv.episode_stats`;
+    {} for other envs or before the first episode ends). Reads the local EnvRunner's env."""
+    try:
+        env = algo.env_runner_group.local_env_runner.env.unwrapped
+    except AttributeError:
+        return {}
+    stats = getattr(env, "episode_stats", None)
+    return dict(stats()) if callable(stats) else {}
+
+
 def _record(algo: TD3, result: dict[str, Any]) -> dict[str, Any]:
     runners = result.get("env_runners", {})
     learner = result.get("learners", {}).get("default_policy", {})
+    stats = env_stats(algo)
     return {
         "env_steps": algo.env_steps,
         "iteration": algo.iteration,
@@ -122,4 +134,6 @@ def _record(algo: TD3, result: dict[str, Any]) -> dict[str, Any]:
         "critic_loss": learner.get("critic_loss"),
         "num_critic_updates": learner.get("num_critic_updates"),
         "time_this_iter_s": result.get("time_this_iter_s"),
+        "train_crash_rate": stats.get("crash_rate"),
+        "train_rc": stats.get("rc"),
     }

@@ -2,81 +2,63 @@
 
 Matplotlib through its object API only (`Figure` + the Agg canvas): no pyplot, no global state,
 so rendering is safe in tests, threads and services. The look lives in `render_style`, the map in
-`render_map` (drawn once, clipped to the view), the moving parts in `render_agents`. An animation
-draws the static map once, caches it as a bitmap and blits the dynamic artists per frame, so 91
-frames take about a second. This module never changes a Scenario.
+`render_map` (drawn once, clipped to what any frame shows), the moving parts in `render_agents`,
+the framing in `render_view`: a GIF follows the SDC with a window of `size_m` metres by default
+(`view="follow"`; cars stay ~30 px long on any road), or shows the whole path at once
+(`view="full"`, capped at 270 m). A fixed view draws the static map once, caches it as a bitmap
+and blits the dynamic artists per frame; a moving window redraws the figure per frame (the map is
+still built once). This module never changes a Scenario.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+import textwrap
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
+from matplotlib.patches import Patch, Rectangle
 from numpy.typing import NDArray
 from PIL import Image
 
 from alignadv.errors import ScenarioValidationError
 from alignadv.scenario import render_style as st
 from alignadv.scenario.render_agents import DynamicLayer
-from alignadv.scenario.render_map import Bounds, draw_map
+from alignadv.scenario.render_map import draw_map
+from alignadv.scenario.render_view import (
+    DEFAULT_FOLLOW_M,
+    Bounds,
+    View,
+    check_view,
+    compute_view,
+    follow_views,
+    union_bounds,
+)
 from alignadv.scenario.stats import adversary_candidate
 from alignadv.scenario.types import Scenario
 
 Highlight = int | None | Callable[[Scenario], int | None]
 """An agent index, None (no highlight), or a function choosing one (default: the adversary candidate)."""
 
-MARGIN_M = 12.0
-"""Metres of space around everything the view must show."""
-
-MIN_HALF_EXTENT_M = 30.0
-"""Half side of the square view, metres: at least 60 m are shown."""
-
 PNG_MAX_HALF_EXTENT_M = 90.0
 """Cap of a still's half side (180 m shown): huge nuScenes maps and 20 s logs stay readable."""
 
 GIF_MAX_HALF_EXTENT_M = 135.0
-"""Cap of an animation's half side (270 m, enough for the whole SDC path of every shipped log)."""
+"""Cap of a full-view animation's half side (270 m, enough for the whole SDC path of every shipped log)."""
 
+TITLE_WIDTH = 78
+"""Characters per title line before a caption wraps (monospace at the GIF's font size)."""
 
-@dataclass(frozen=True)
-class View:
-    """A square window onto the scenario frame: centre (x, y) and half side, metres."""
-
-    cx: float
-    cy: float
-    half: float
-
-    @property
-    def bounds(self) -> Bounds:
-        return (self.cx - self.half, self.cx + self.half, self.cy - self.half, self.cy + self.half)
-
-
-def compute_view(must: NDArray[Any], cover: NDArray[Any], max_half: float = PNG_MAX_HALF_EXTENT_M) -> View:
-    """Square view of `must` and `cover` with `MARGIN_M` around them, half side capped at `max_half`.
-
-    must:  float[A, 2], metres, points that stay in view when the cap crops (the SDC and the
-           candidate at the frame shown), A >= 1.
-    cover: float[P, 2], metres, points to show if they fit (their future paths, the route ahead).
-    When cropped, the view is the one closest to centring everything that keeps `must` inside.
-    """
-    must = np.reshape(must, (-1, 2)).astype(np.float64)
-    pts = np.vstack([must, np.reshape(cover, (-1, 2))]).astype(np.float64)
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    half = float(np.clip((hi - lo).max() / 2.0 + MARGIN_M, MIN_HALF_EXTENT_M, max_half))
-    slack = half - MARGIN_M
-    m_lo, m_hi = must.min(axis=0), must.max(axis=0)
-    low, high = m_hi - slack, m_lo + slack  # centres that keep every `must` point inside
-    centre = np.where(low <= high, np.clip((lo + hi) / 2.0, low, high), (m_lo + m_hi) / 2.0)
-    return View(float(centre[0]), float(centre[1]), half)
+OVERLAY = "overlay"
+"""gid of the artists that never move (title, legend, scale bar): a moving window pastes them from
+one cached render instead of re-rasterising their text every frame (text is most of a frame's cost)."""
 
 
 def _resolve_highlight(s: Scenario, highlight: Highlight) -> int | None:
@@ -105,10 +87,10 @@ def _route_ahead(s: Scenario, xy: NDArray[Any]) -> NDArray[np.float32]:
     return s.route[nearest:]
 
 
-def _new_figure(style: st.Style) -> tuple[Figure, FigureCanvasAgg, Axes]:
+def _new_figure(style: st.Style, title_lines: int = 2) -> tuple[Figure, FigureCanvasAgg, Axes]:
     fig = Figure(figsize=(style.size_in, style.size_in), dpi=style.dpi, facecolor="white")
     canvas = FigureCanvasAgg(fig)
-    ax = fig.add_axes((0.01, 0.01, 0.98, 0.905))
+    ax = fig.add_axes((0.01, 0.01, 0.98, 0.905 - 0.03 * max(0, title_lines - 2)))
     ax.set_facecolor(st.BACKGROUND)
     ax.set_xticks([])
     ax.set_yticks([])
@@ -117,13 +99,17 @@ def _new_figure(style: st.Style) -> tuple[Figure, FigureCanvasAgg, Axes]:
 
 
 def _scale_bar(ax: Axes, view: View, style: st.Style) -> None:
-    """A 'N m' bar in the lower-left corner (10, 20 or 50 m depending on the view)."""
-    length = next(x for x in (10.0, 20.0, 50.0, 100.0) if x >= view.half / 4.0)
-    x0, y0 = view.cx - view.half * 0.93, view.cy - view.half * 0.93
-    ax.plot([x0, x0 + length], [y0, y0], color="white", lw=style.lw(2.5), solid_capstyle="butt", zorder=11)
-    ax.text(x0 + length / 2, y0 + view.half * 0.03, f"{length:.0f} m", color="white", ha="center", va="bottom",
-            fontsize=style.font(8), zorder=11,
-            bbox={"boxstyle": "round,pad=0.15", "fc": st.BACKGROUND, "ec": "none", "alpha": 0.8})  # fmt: skip
+    """A 'N m' bar in the lower-left corner (10, 20, 50 or 100 m depending on the view), in axes
+    coordinates so that it stays put while a follow window moves."""
+    length = next((x for x in (10.0, 20.0, 50.0, 100.0, 200.0) if x >= view.half / 4.0), 500.0)
+    x0, y0, frac = 0.035, 0.035, length / (2.0 * view.half)
+    backing = Rectangle((x0 - 0.012, y0 - 0.015), frac + 0.024, 0.075, transform=ax.transAxes, fc=st.BACKGROUND,
+                        ec="none", alpha=0.85, zorder=10.9, gid=OVERLAY)  # fmt: skip
+    ax.add_patch(backing)
+    ax.plot([x0, x0 + frac], [y0, y0], color="white", lw=style.lw(2.5), solid_capstyle="butt", zorder=11,
+            transform=ax.transAxes, gid=OVERLAY)  # fmt: skip
+    ax.text(x0 + frac / 2, y0 + 0.015, f"{length:.0f} m", color="white", ha="center", va="bottom",
+            fontsize=style.font(8), zorder=11, transform=ax.transAxes, gid=OVERLAY)  # fmt: skip
 
 
 def _inside(points: NDArray[Any], view: View) -> bool:
@@ -147,19 +133,27 @@ def _legend(ax: Axes, s: Scenario, highlight: int | None, view: View, style: st.
         handles.append(Line2D([], [], ls="", marker="o", mfc=st.LIGHT_GREEN, mec="#111", label="traffic light"))
     if _inside(s.map.stop_signs, view):
         handles.append(Line2D([], [], ls="", marker="8", mfc=st.STOP_SIGN_COLOR, mec="white", label="stop sign"))
-    legend = ax.legend(handles=handles, loc="upper right", fontsize=style.font(7.5), framealpha=0.85,
-                       facecolor="#2a2c30", edgecolor="#777", labelcolor="white", borderpad=0.5)  # fmt: skip
+    legend = ax.legend(handles=handles, loc="upper right", fontsize=style.font(7.5), framealpha=0.92,
+                       facecolor="#2a2c30", edgecolor="#777", labelcolor="white", borderpad=0.5,
+                       fancybox=False)  # fmt: skip
     legend.set_zorder(12)
+    legend.set_gid(OVERLAY)
 
 
-def _title(s: Scenario, highlight: int | None) -> str:
-    """Static two-line title: id, source / road family, frames; the candidate and why it was chosen."""
+def candidate_caption(s: Scenario, highlight: int | None) -> str:
+    """'adversary candidate <id> (why it was chosen)', or that the scenario has none."""
+    if highlight is None:
+        return "no adversary candidate (no other vehicle valid at the current frame)"
+    why = "objects_of_interest" if highlight in s.objects_of_interest else "closest to the SDC path"
+    return f"adversary candidate {s.agents.ids[highlight]} ({why})"
+
+
+def _title(s: Scenario, highlight: int | None, caption: str | None = None) -> list[str]:
+    """Title lines: id, source / road family, frames; then `caption` (default: the candidate and why)."""
     family = s.metadata.get("road_family", "real")
     head = f"{s.id}  ·  {s.source} / {family}  ·  {s.num_frames} frames ({s.duration:.1f} s)"
-    if highlight is None:
-        return head + "\nno adversary candidate"
-    why = "objects_of_interest" if highlight in s.objects_of_interest else "closest to the SDC path"
-    return head + f"\nadversary candidate {s.agents.ids[highlight]} ({why})"
+    text = candidate_caption(s, highlight) if caption is None else caption
+    return [head, *textwrap.wrap(text, TITLE_WIDTH)[:2]]
 
 
 def clock_text(s: Scenario, frame: int) -> str:
@@ -168,22 +162,108 @@ def clock_text(s: Scenario, frame: int) -> str:
     return f"frame {frame}/{s.num_frames - 1}   t = {frame * s.dt:4.1f} s{now}"
 
 
-def draw_scene(s: Scenario, highlight: int | None, view: View, style: st.Style, trace: bool) -> tuple[Any, ...]:
-    """Figure with map, route, title, legend and scale bar drawn; returns (fig, canvas, layer, clock)."""
-    fig, canvas, ax = _new_figure(style)
+def draw_scene(
+    s: Scenario,
+    highlight: int | None,
+    view: View,
+    style: st.Style,
+    trace: bool,
+    *,
+    map_bounds: Bounds | None = None,
+    caption: str | None = None,
+) -> tuple[Any, ...]:
+    """Figure with map, route, title, legend and scale bar drawn; returns (fig, canvas, layer, clock).
+
+    view: what the axes show first; map_bounds: what the map must cover (a moving window's union,
+    default the view); caption: the title's second line (default `candidate_caption`).
+    """
+    title = _title(s, highlight, caption)
+    fig, canvas, ax = _new_figure(style, len(title))
     xmin, xmax, ymin, ymax = view.bounds
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
-    draw_map(ax, s.map, view.bounds, style)
+    bounds = map_bounds or view.bounds
+    draw_map(ax, s.map, bounds, style)
     ax.plot(s.route[:, 0], s.route[:, 1], color=st.ROUTE_COLOR, lw=style.lw(1.4), ls=(0, (4, 2)), zorder=6.1)
     _scale_bar(ax, view, style)
-    _legend(ax, s, highlight, view, style)
-    fig.text(0.5, 0.985, _title(s, highlight), ha="center", va="top", fontsize=style.font(9.5), family="monospace")
+    cover = View(
+        (bounds[0] + bounds[1]) / 2, (bounds[2] + bounds[3]) / 2, max(bounds[1] - bounds[0], bounds[3] - bounds[2]) / 2
+    )
+    _legend(ax, s, highlight, cover, style)
+    fig.text(0.5, 0.985, "\n".join(title), ha="center", va="top", fontsize=style.font(9.5), family="monospace",
+             gid=OVERLAY)  # fmt: skip
     layer = DynamicLayer(ax, s, highlight, style, trace=trace)
     clock = ax.text(0.015, 0.985, "", transform=ax.transAxes, ha="left", va="top", color="white", zorder=12,
                     fontsize=style.font(9), family="monospace",
                     bbox={"boxstyle": "round,pad=0.3", "fc": "#141619", "ec": "#777", "alpha": 0.85})  # fmt: skip
     return fig, canvas, layer, clock
+
+
+def play(
+    fig: Figure,
+    canvas: FigureCanvasAgg,
+    moving: Sequence[Artist],
+    frames: Iterable[int],
+    update: Callable[[int], None],
+    views: Sequence[View] | None = None,
+) -> list[Image.Image]:
+    """One RGB image per frame: `update(frame)` changes the `moving` artists' data.
+
+    views: None keeps the first view and blits the moving artists over a cached background;
+    a view per frame (indexed by frame) moves the axes and redraws the figure.
+    """
+    ax = fig.axes[0]
+    images: list[Image.Image] = []
+
+    def grab() -> None:
+        images.append(Image.fromarray(np.ascontiguousarray(np.asarray(canvas.buffer_rgba())[..., :3])))
+
+    if views is None:
+        for artist in moving:
+            artist.set_animated(True)
+        canvas.draw()
+        background = canvas.copy_from_bbox(fig.bbox)
+        for frame in frames:
+            canvas.restore_region(background)
+            update(frame)
+            for artist in moving:
+                fig.draw_artist(artist)
+            grab()
+        return images
+    canvas.draw()  # once with everything: the fixed overlay's pixels are cut from this render
+    full = np.asarray(canvas.buffer_rgba())[..., :3].copy()
+    patches = _overlay_regions(fig, canvas, full.shape[0])
+    for artist in fig.findobj(lambda a: a.get_gid() == OVERLAY):
+        artist.set_visible(False)
+    for frame in frames:
+        xmin, xmax, ymin, ymax = views[frame].bounds
+        ax.set_xlim(xmin, xmax)
+        ax.set_ylim(ymin, ymax)
+        update(frame)
+        canvas.draw()
+        rgb = np.asarray(canvas.buffer_rgba())[..., :3].copy()
+        for rows, cols in patches:
+            rgb[rows, cols] = full[rows, cols]
+        images.append(Image.fromarray(rgb))
+    return images
+
+
+def _overlay_regions(fig: Figure, canvas: FigureCanvasAgg, height: int) -> list[tuple[slice, slice]]:
+    """Pixel rectangles (rows, cols) of the artists tagged OVERLAY in the last render."""
+    renderer = canvas.get_renderer()
+    out = []
+    for artist in fig.findobj(lambda a: a.get_gid() == OVERLAY):
+        box = artist.get_window_extent(renderer)
+        x0, x1 = max(0, int(np.floor(box.x0)) - 1), int(np.ceil(box.x1)) + 1
+        y0, y1 = max(0, height - int(np.ceil(box.y1)) - 1), height - int(np.floor(box.y0)) + 1
+        out.append((slice(y0, max(y0, y1)), slice(x0, max(x0, x1))))
+    return out
+
+
+def sdc_follow_views(s: Scenario, size_m: float = DEFAULT_FOLLOW_M) -> list[View]:
+    """The follow window of every frame of `s` (`render_view.follow_views` on the SDC's track)."""
+    a, i = s.agents, s.sdc_index
+    return follow_views(a.position[i], a.heading[i], a.valid[i], size_m)
 
 
 def _still_view(s: Scenario, frame: int, highlight: int | None) -> View:
@@ -193,22 +273,30 @@ def _still_view(s: Scenario, frame: int, highlight: int | None) -> View:
     sdc_xy = sdc_now[0] if len(sdc_now) else s.route[0]
     must = np.vstack([sdc_xy[None], _valid_positions(s, highlight, now)])
     cover = [_route_ahead(s, sdc_xy), _valid_positions(s, s.sdc_index, ahead), _valid_positions(s, highlight, ahead)]
-    return compute_view(must, np.vstack(cover))
+    return compute_view(must, np.vstack(cover), max_half=PNG_MAX_HALF_EXTENT_M)
 
 
 def render_scenario(
-    s: Scenario, path_png: Path | str, frame: int | None = None, highlight: Highlight = adversary_candidate
+    s: Scenario,
+    path_png: Path | str,
+    frame: int | None = None,
+    highlight: Highlight = adversary_candidate,
+    view: str = "full",
+    size_m: float = DEFAULT_FOLLOW_M,
 ) -> Path:
     """Draw `s` at `frame` (default `current_index`) to a PNG; returns the path written.
 
     highlight: agent index to mark as the adversary candidate, None for none, or a function of the
-    scenario (default `adversary_candidate`). The view (`_still_view`) shows the SDC and the
-    candidate at `frame` and, as far as a 180 m square allows, their futures and the route ahead.
-    Raises ScenarioValidationError for a frame or highlight outside the scenario.
+    scenario (default `adversary_candidate`). view "full" (`_still_view`) shows the SDC and the
+    candidate at `frame` and, as far as a 180 m square allows, their futures and the route ahead;
+    "follow" a `size_m` window ahead of the SDC. Raises ScenarioValidationError for a frame,
+    highlight or view outside what the scenario allows.
     """
+    check_view(view, size_m)
     frame = _check_frame(s, s.current_index if frame is None else frame)
     index = _resolve_highlight(s, highlight)
-    _, canvas, layer, clock = draw_scene(s, index, _still_view(s, frame, index), st.PNG_STYLE, trace=False)
+    shown = sdc_follow_views(s, size_m)[frame] if view == "follow" else _still_view(s, frame, index)
+    _, canvas, layer, clock = draw_scene(s, index, shown, st.PNG_STYLE, trace=False)
     layer.update(frame)
     clock.set_text(clock_text(s, frame))
     path = Path(path_png)
@@ -218,37 +306,42 @@ def render_scenario(
 
 
 def render_gif(
-    s: Scenario, path_gif: Path | str, fps: int = 10, every: int = 2, highlight: Highlight = adversary_candidate
+    s: Scenario,
+    path_gif: Path | str,
+    fps: int = 10,
+    every: int = 2,
+    highlight: Highlight = adversary_candidate,
+    view: str = "follow",
+    size_m: float = DEFAULT_FOLLOW_M,
 ) -> Path:
     """Animate the logged motion to a GIF; returns the path written.
 
     Frames 0, every, 2*every, ... < T are shown, `fps` per second of playback (so the log plays at
-    fps * every * dt times real time: 2x with the defaults), with the SDC's trace so far. The fixed
-    view covers the SDC's whole logged path (capped at 270 m) and, if it fits, the candidate's.
-    The static map is drawn once and blitted; only the agent layer is redrawn per frame.
+    fps * every * dt times real time: 2x with the defaults), with the SDC's trace so far. view
+    "follow" (default): a `size_m` window that moves with the SDC; "full": one fixed view of the
+    SDC's whole logged path (capped at 270 m) and, if it fits, the candidate's.
     """
     if fps < 1 or every < 1:
         raise ScenarioValidationError("render_gif", f"fps and every must be >= 1 (got {fps}, {every})")
+    check_view(view, size_m)
     index = _resolve_highlight(s, highlight)
-    every_frame = slice(None)
-    sdc_path = _valid_positions(s, s.sdc_index, every_frame)
-    cover = np.vstack([s.route, _valid_positions(s, index, every_frame)])
-    view = compute_view(sdc_path, cover, max_half=GIF_MAX_HALF_EXTENT_M)
-    fig, canvas, layer, clock = draw_scene(s, index, view, st.GIF_STYLE, trace=True)
-    moving = [*layer.artists, clock]
-    for artist in moving:
-        artist.set_animated(True)
-    canvas.draw()
-    background = canvas.copy_from_bbox(fig.bbox)
-    images: list[Image.Image] = []
-    for frame in range(0, s.num_frames, every):  # frames of the output, each a blit of a few artists
-        canvas.restore_region(background)
+    views: list[View] | None = None
+    if view == "follow":
+        views = sdc_follow_views(s, size_m)
+        first, bounds = views[0], union_bounds(views)
+    else:
+        every_frame = slice(None)
+        sdc_path = _valid_positions(s, s.sdc_index, every_frame)
+        cover = np.vstack([s.route, _valid_positions(s, index, every_frame)])
+        first = compute_view(sdc_path, cover, max_half=GIF_MAX_HALF_EXTENT_M)
+        bounds = first.bounds
+    fig, canvas, layer, clock = draw_scene(s, index, first, st.GIF_STYLE, trace=True, map_bounds=bounds)
+
+    def update(frame: int) -> None:
         layer.update(frame)
         clock.set_text(clock_text(s, frame))
-        for artist in moving:
-            fig.draw_artist(artist)
-        rgb = np.asarray(canvas.buffer_rgba())[..., :3]
-        images.append(Image.fromarray(np.ascontiguousarray(rgb)))
+
+    images = play(fig, canvas, [*layer.artists, clock], range(0, s.num_frames, every), update, views)
     return write_gif(images, Path(path_gif), fps)
 
 

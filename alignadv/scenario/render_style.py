@@ -43,7 +43,8 @@ ROAD_LINE_STYLE: dict[int, tuple[str, str, float]] = {
 
 STOP_SIGN_COLOR = "#c01010"
 SDC_COLOR = "#e8302a"
-CANDIDATE_COLOR = "#ff9a1f"
+CANDIDATE_COLOR = "#ff3dff"
+"""Magenta: unlike orange, never confused with the yellow centre lines its trail often runs along."""
 ROUTE_COLOR = "#ff8a80"
 AGENT_COLORS: dict[int, str] = {
     AgentType.UNSET: "#b0b0b0",

@@ -4,10 +4,11 @@ gymnasium leaves argument checking to the environment; ours refuses bad input at
 with an `EnvUsageError` that says what was expected, instead of a bare ValueError deep in the
 simulator or, worse, a silently wrong step: a (2,) action for the single env and (B, 2) for the
 vector env, numeric and finite (values outside [-1, 1] are clipped, as in MetaDrive); `options`
-a dict with known keys only; a `reset_mask` of B booleans; `scenario_ids` strings, as many as the
-sub-environments being reset. Stepping an episode that has ended raises `EpisodeEndedError`
-(gymnasium's `ResetNeeded`), so a loop that forgets to reset fails at once instead of running
-forever on reward 0. This module is part of the gymnasium adapter layer and has no state.
+a dict with known keys only; a `reset_mask` of B booleans; `scenario_id` one known id (or, for the
+vector env, a list of them, as many as the sub-environments being reset). Stepping an episode that
+has ended raises `EpisodeEndedError` (gymnasium's `ResetNeeded`), so a loop that forgets to reset
+fails at once instead of running forever on reward 0. This module is part of the gymnasium
+adapter layer and has no state.
 """
 
 from __future__ import annotations
@@ -64,7 +65,8 @@ def check_options(options: Any, allowed: Sequence[str]) -> dict[str, Any]:
         raise EnvUsageError(f"options must be None or a dict with keys {keys}, got {_describe(options)}")
     unknown = sorted(str(k) for k in options if k not in allowed)
     if unknown:
-        raise EnvUsageError(f"unknown reset option(s) {', '.join(unknown)} (known: {keys})")
+        hint = "; the scenario option is 'scenario_id' in both envs" if "scenario_ids" in unknown else ""
+        raise EnvUsageError(f"unknown reset option(s) {', '.join(unknown)} (known: {keys}{hint})")
     return dict(options)
 
 
@@ -86,13 +88,18 @@ def check_mask(mask: Any, num_envs: int) -> NDArray[np.bool_]:
 
 
 def check_ids(ids: Any, count: int, known: Collection[str]) -> list[str]:
-    """`options["scenario_ids"]`: `count` known scenario ids (one per resetting sub-environment)."""
-    if isinstance(ids, str | bytes) or not isinstance(ids, Sequence | np.ndarray):
-        raise EnvUsageError(f"options['scenario_ids'] must be a list of {count} scenario id(s), got {_describe(ids)}")
+    """Vector `options["scenario_id"]`: one known id for all `count` resetting sub-environments, or a
+    list of `count` known ids (one each)."""
+    if isinstance(ids, str):
+        ids = [ids] * count
+    if isinstance(ids, bytes) or not isinstance(ids, Sequence | np.ndarray):
+        raise EnvUsageError(
+            f"options['scenario_id'] must be a scenario id or a list of {count} id(s), got {_describe(ids)}"
+        )
     out = list(ids)
     if len(out) != count:
-        raise EnvUsageError(f"options['scenario_ids'] has {len(out)} id(s) for {count} resetting sub-environment(s)")
+        raise EnvUsageError(f"options['scenario_id'] has {len(out)} id(s) for {count} resetting sub-environment(s)")
     unknown = [i for i in out if not isinstance(i, str) or i not in known]
     if unknown:
-        raise EnvUsageError(f"options['scenario_ids']: {str(unknown[0])[:80]!r} is not one of this env's scenario ids")
+        raise EnvUsageError(f"options['scenario_id']: {str(unknown[0])[:80]!r} is not one of this env's scenario ids")
     return out

@@ -5,11 +5,17 @@ of them (row i = scenario i, built once; sub-environments then just point at row
 costs no preprocessing) and, unless the observation is off, an `Observer` bound to that batch.
 `resolve_scenarios` turns the environment arguments (`scenarios=`, `dataset_dir=`, or nothing) into
 the scenario list; with nothing it is the default set, synthesised deterministically once per
-process (`default_scenarios`). This module is part of the gymnasium adapter layer.
+process (`default_scenarios`). `dataset_dir` is a dataset folder (`alignadv data import/synth`) or a
+folder of ScenarioNet pickles: those are imported once (restricted unpickler, `import_scenarionet`)
+into a dataset under `<runs_dir>/cache/scenarionet/<content hash>/` and read from there afterwards
+(`dataset_folder`; a file lock makes concurrent first uses import once). This module is part of the
+gymnasium adapter layer.
 """
 
 from __future__ import annotations
 
+import hashlib
+import logging
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -18,12 +24,17 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import NDArray
 
-from alignadv.errors import ScenarioValidationError
+from alignadv.errors import DatasetError, ScenarioValidationError
 from alignadv.scenario.types import Scenario
 from alignadv.sim.batch import RowCache, ScenarioBatch
 from alignadv.sim.config import SimConfig
 from alignadv.sim.observation import ObsCache, Observer
 from alignadv.sim.observation.config import ObservationConfig, observation_preset
+
+_log = logging.getLogger(__name__)
+SCENARIONET_CACHE = "scenarionet"
+"""Sub-folder of the cache root holding imported ScenarioNet folders, one dataset per content hash."""
+IMPORT_HINT = "import it with `alignadv data import --scenarionet DIR --out runs/data/NAME`"
 
 DEFAULT_SET_SIZE = 16
 DEFAULT_SET_SEED = 0
@@ -60,7 +71,7 @@ def resolve_scenarios(
     elif dataset_dir is not None:
         from alignadv.scenario.dataset import load_dataset
 
-        out = load_dataset(dataset_dir, split=split)
+        out = load_dataset(dataset_folder(dataset_dir), split=split)
     else:
         out = list(default_scenarios())
     if not out:
@@ -69,6 +80,72 @@ def resolve_scenarios(
     if len(set(ids)) != len(ids):
         raise ScenarioValidationError("scenarios", "scenario ids must be unique")
     return out
+
+
+def scenarionet_content_hash(files: Sequence[Path], root: Path) -> str:
+    """sha256 over the relative names and bytes of ScenarioNet files (what an import reads)."""
+    digest = hashlib.sha256()
+    for path in sorted(files):
+        digest.update(str(path.relative_to(root)).encode() + b"\0")
+        with path.open("rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
+def dataset_folder(path: str | Path, cache_root: str | Path | None = None) -> Path:
+    """The dataset folder behind `path`: itself when it holds a manifest, else the cached import of
+    the ScenarioNet pickles under it (`<cache_root>/scenarionet/<hash16>`, imported on first use).
+
+    cache_root defaults to `<runs_dir>/cache` (`alignadv.settings`). Raises DatasetError, saying how
+    to import, when `path` is neither a dataset nor a folder of ScenarioNet files.
+    """
+    from alignadv.scenario.manifest import MANIFEST_NAME
+    from alignadv.scenario.scenarionet import check_complete, list_scenario_files
+
+    folder = Path(path)
+    if (folder / MANIFEST_NAME).is_file():
+        return folder
+    if not folder.is_dir():
+        raise DatasetError(f"{folder}: no such dataset folder")
+    check_complete(folder)
+    files, _ = list_scenario_files(folder)
+    if not files:
+        raise DatasetError(
+            f"{folder} is neither an AlignADV dataset (no {MANIFEST_NAME}) nor a folder of ScenarioNet .pkl files; "
+            + IMPORT_HINT
+        )
+    if cache_root is None:
+        from alignadv.settings import get_settings, resolve_path
+
+        cache_root = resolve_path(get_settings().runs_dir) / "cache"
+    out = Path(cache_root) / SCENARIONET_CACHE / scenarionet_content_hash(files, folder)[:16]
+    if not (out / MANIFEST_NAME).is_file():
+        _import_into(folder, out)
+    return out
+
+
+def _import_into(src: Path, out: Path) -> None:
+    """Import the ScenarioNet folder `src` into the dataset `out` once (a file lock serialises processes)."""
+    from filelock import FileLock
+
+    from alignadv.scenario.dataset import write_dataset
+    from alignadv.scenario.manifest import MANIFEST_NAME
+    from alignadv.scenario.scenarionet import import_scenarionet
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(out) + ".lock"):
+        if (out / MANIFEST_NAME).is_file():  # another process imported it while we waited
+            return
+        result = import_scenarionet(src)
+        if not result.scenarios:
+            reason = f" (first refused: {result.refused[0][0]}: {result.refused[0][1]})" if result.refused else ""
+            raise DatasetError(f"{src}: no importable ScenarioNet scenario{reason}; " + IMPORT_HINT)
+        for file, why in result.refused:
+            _log.warning("ScenarioNet import of %s: refused %s: %s", src, file, why)
+        report = {"importer": "scenarionet", "source_dir": str(src.resolve()), "cached_by": "env", **result.report()}
+        write_dataset(out, result.scenarios, name=src.name, report=report, sources=[src])
 
 
 def resolve_observation(observation: ObservationConfig | str | None) -> ObservationConfig | None:

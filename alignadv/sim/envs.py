@@ -10,8 +10,14 @@ step after an episode ends resets that sub-environment and returns its first obs
 reward 0); SAME_STEP (reset at once, terminal observation in `info["final_obs"]`) and DISABLED
 (`reset(options={"reset_mask": ...})`) are available via `autoreset_mode`, stated in `metadata`.
 
-Which scenario a sub-environment resets into is the `ScenarioSampler`'s choice (uniform by
-default; `set_sampler` swaps it at run time) or `reset(options={"scenario_ids": [...]})`.
+Which scenarios an environment plays: `scenarios=` (a list), `dataset_dir=` (a dataset folder, or
+a folder of ScenarioNet pickles, imported once into a cache, `env_pool.dataset_folder`) with
+`split=` ("train" / "test" / None for all), or nothing (the default synthesised set). Which one a
+sub-environment resets into is the `ScenarioSampler`'s choice (`sampler=`: "uniform" by default,
+"fixed" cycles in order; `set_sampler` swaps it at run time) or the reset option `scenario_id`,
+the same name in both envs: `reset(options={"scenario_id": "abc"})` (vector env: one id for every
+sub-environment being reset, or a list with one id each). The vector env also takes `reset_mask`
+(bool[B], DISABLED autoreset). Any other option key is an error.
 Every step's info carries `reward_terms` (dict of the named reward components), `cost` and the
 step flags; when an episode ends, `episode_metrics` (`metrics.episode_metrics`: crash, out_of_road,
 success, route_completion, min_ttc, reward, cost, length, ...). Vector infos are arrays with
@@ -25,6 +31,7 @@ gymnasium adapter; the simulator never imports it.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -53,6 +60,10 @@ from alignadv.sim.sampler import FixedSampler, ScenarioSampler, make_sampler
 from alignadv.sim.state import SimState, StepInfo
 
 ENV_ID = "AlignADV-Scenario-v0"
+RESET_OPTIONS = ("scenario_id",)
+"""Reset options of the single env; the vector env adds "reset_mask"."""
+RECENT_EPISODES = 100
+"""Finished episodes the vector env keeps for `episode_stats` (training progress)."""
 Obs = NDArray[np.float32]
 Info = dict[str, Any]
 _STEP_FLAGS = (
@@ -143,7 +154,7 @@ class AlignADVScenarioEnv(_PoolEnvMixin, gym.Env[NDArray[np.float32], NDArray[np
     def reset(self, *, seed: int | None = None, options: Info | None = None) -> tuple[Obs, Info]:
         """Start an episode; `options={"scenario_id": id}` picks its scenario (else the sampler does)."""
         super().reset(seed=seed)
-        opts = check_options(options, ("scenario_id",))
+        opts = check_options(options, RESET_OPTIONS)
         if seed is not None and isinstance(self._sampler, FixedSampler):
             self._sampler.restart()
         if opts.get("scenario_id") is not None:
@@ -184,7 +195,11 @@ class AlignADVScenarioEnv(_PoolEnvMixin, gym.Env[NDArray[np.float32], NDArray[np
 class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
     """B sub-environments on one batched simulator (`make_vec(..., vectorization_mode="vector_entry_point")`)."""
 
-    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
+    metadata: dict[str, Any] = {  # noqa: RUF012 (gymnasium's API)
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": ["rgb_array"],
+        "render_fps": 10,
+    }
 
     def __init__(
         self,
@@ -209,6 +224,7 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = render_mode
         self._state: SimState | None = None
+        self._recent: deque[tuple[bool, float]] = deque(maxlen=RECENT_EPISODES)
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._ended = np.zeros(num_envs, dtype=bool)  # DISABLED mode: ended and not yet reset
 
@@ -217,30 +233,38 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
         """The simulator state of all B sub-environments."""
         return self._state
 
-    def _draw(self, env_index: NDArray[np.int64], ids: Sequence[str] | None) -> NDArray[np.int32]:
+    def episode_stats(self) -> dict[str, float]:
+        """Crash rate and mean RC of the last `RECENT_EPISODES` finished episodes ({} before the first)."""
+        if not self._recent:
+            return {}
+        crash, rc = np.array(self._recent, dtype=np.float64).T
+        return {"episodes": float(len(crash)), "crash_rate": float(crash.mean()), "rc": float(rc.mean())}
+
+    def _draw(self, env_index: NDArray[np.int64], ids: Any) -> NDArray[np.int32]:
         if ids is not None:
             return self.pool.row_of(check_ids(ids, len(env_index), self.pool.row_index))
         return self.pool.row_of(self._sampler.sample(len(env_index), self.np_random, env_index))
 
     def reset(self, *, seed: int | list[int] | None = None, options: Info | None = None) -> tuple[Obs, Info]:
         """Reset all sub-environments, or those of `options["reset_mask"]` (bool[B]), optionally into
-        `options["scenario_ids"]` (one id per sub-environment reset)."""
+        `options["scenario_id"]` (one id for all of them, or a list with one id per sub-environment reset)."""
         super().reset(seed=seed)  # type: ignore[arg-type]
-        opts = check_options(options, ("reset_mask", "scenario_ids"))
+        opts = check_options(options, ("reset_mask", *RESET_OPTIONS))
         if seed is not None and isinstance(self._sampler, FixedSampler):
             self._sampler.restart()
         mask = None if opts.get("reset_mask") is None else check_mask(opts["reset_mask"], self.num_envs)
         if mask is None or self._state is None:
             mask = np.ones(self.num_envs, dtype=bool)
-            rows = self._draw(np.arange(self.num_envs), opts.get("scenario_ids"))
-            self._state = core.reset(self.pool.batch, self.sim_config, rows=rows)
+            rows = self._draw(np.arange(self.num_envs), opts.get("scenario_id"))
+            record = self.render_mode is not None
+            self._state = core.reset(self.pool.batch, self.sim_config, rows=rows, record_trace=record)
         else:
-            self._state = self._reset_rows(mask, opts.get("scenario_ids"))
+            self._state = self._reset_rows(mask, opts.get("scenario_id"))
         self._autoreset &= ~mask
         self._ended &= ~mask
         return self._observe(self._state), self._reset_info(mask)
 
-    def _reset_rows(self, mask: NDArray[np.bool_], ids: Sequence[str] | None = None) -> SimState:
+    def _reset_rows(self, mask: NDArray[np.bool_], ids: Any = None) -> SimState:
         assert self._state is not None
         idx = np.flatnonzero(mask)
         target = self._state.row.copy()
@@ -299,4 +323,16 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
         m = episode_metrics(state)
         out["episode_metrics"] = {k: getattr(m, k) for k in m.__dataclass_fields__}
         out["_episode_metrics"] = ended.copy()
+        for i in np.flatnonzero(ended):
+            self._recent.append((bool(m.crash[i]), float(m.route_completion[i])))
         return out
+
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:  # type: ignore[override]
+        """One RGB frame (uint8[H, W, 3], ego-following view) per sub-environment, with
+        `render_mode="rgb_array"` (gymnasium's vector render API); None otherwise."""
+        if self.render_mode != "rgb_array" or self._state is None:
+            return None
+        from alignadv.sim.render_rollout import render_state_frame
+
+        state = self._state
+        return tuple(render_state_frame(self.pool.scenarios[int(row)], state, env=i) for i, row in enumerate(state.row))

@@ -1,12 +1,15 @@
 """Render a simulated rollout as a GIF in the scenario renderer's look: ego trace, collisions marked.
 
 A rollout is drawn as its scenario with the SDC's track replaced by the ego's simulated path
-(`rollout_scenario`), so the map, agents, colours, legend, clock and GIF palette are exactly those
-of `alignadv.scenario.render` (whose figure, caption and GIF writer are reused, not copied). On
-top come the ego's full trace so far (the SDC layer's trail), the logged SDC path (the dashed
-route) and, from the first collision on, a red marker at each crash position with the collided
-agent outlined. `record_rollout` runs a policy (or the log replay) and keeps what is needed.
-This module only reads simulator results; it never changes a Scenario or a SimState.
+(`rollout_scenario`), so the map, agents, colours, legend, clock, framing (an ego-following
+window by default, `view="follow"`, or the whole path, `"full"`) and GIF palette are exactly those
+of `alignadv.scenario.render` (whose figure, caption, player and GIF writer are reused, not
+copied). On top come the ego's full trace so far (the SDC layer's trail), the logged SDC path (the
+dashed route) and, from the first collision on, a red marker at each crash position with the
+collided agent outlined. A rollout may name its adversary (`highlight`, drawn like the renderer's
+adversary candidate) and say what it shows (`caption`: whose rollout, which candidate, the
+verdict). `record_rollout` runs a policy (or the log replay) and keeps what is needed. This
+module only reads simulator results; it never changes a Scenario or a SimState.
 """
 
 from __future__ import annotations
@@ -18,12 +21,12 @@ from pathlib import Path
 import numpy as np
 from matplotlib.patches import Polygon
 from numpy.typing import NDArray
-from PIL import Image
 
 from alignadv.errors import ScenarioValidationError
 from alignadv.scenario import render_style as st
-from alignadv.scenario.render import clock_text, compute_view, draw_scene, write_gif
+from alignadv.scenario.render import clock_text, draw_scene, play, sdc_follow_views, write_gif
 from alignadv.scenario.render_agents import box_corners
+from alignadv.scenario.render_view import DEFAULT_FOLLOW_M, View, check_view, compute_view, union_bounds
 from alignadv.scenario.types import Agents, Scenario
 from alignadv.sim import core
 from alignadv.sim.batch import ScenarioBatch
@@ -41,6 +44,8 @@ class Rollout:
     trace:     float32[T, 3], (x m, y m, heading rad) of the ego per log frame, NaN where not simulated.
     crashes:   list of (frame, agent index in `scenario.agents` or -1) for every step with a crash.
     start, end: first and last simulated frame.
+    highlight: agent index of the adversary (drawn and labelled like the adversary candidate), or None.
+    caption:   what the picture shows (title line), e.g. "rule expert rollout · candidate 0 · solvable".
     """
 
     scenario: Scenario
@@ -48,6 +53,8 @@ class Rollout:
     crashes: tuple[tuple[int, int], ...]
     start: int
     end: int
+    highlight: int | None = None
+    caption: str | None = None
 
 
 def record_rollout(s: Scenario, policy: Policy | None = None, config: SimConfig | None = None) -> Rollout:
@@ -114,42 +121,58 @@ def _update_crashes(dots: object, outline: Polygon, r: Rollout, frame: int) -> N
         outline.set_xy(corners[0])
 
 
-def render_rollout_gif(r: Rollout, path_gif: Path | str, fps: int = 10, every: int = 1) -> Path:
-    """Animate rollout `r` (frames start..end) to a GIF with the scenario renderer's look; returns the path."""
+def render_rollout_gif(
+    r: Rollout, path_gif: Path | str, fps: int = 10, every: int = 1, view: str = "follow",
+    size_m: float = DEFAULT_FOLLOW_M,
+) -> Path:  # fmt: skip
+    """Animate rollout `r` (frames start..end) to a GIF with the scenario renderer's look; returns the path.
+
+    view "follow" (default): a `size_m` window that moves with the ego; "full": one view of its whole path.
+    """
     if fps < 1 or every < 1:
         raise ScenarioValidationError("render_rollout_gif", f"fps and every must be >= 1 (got {fps}, {every})")
+    check_view(view, size_m)
     s = rollout_scenario(r.scenario, r.trace)
-    path = r.trace[np.all(np.isfinite(r.trace), axis=1), :2]
-    view = compute_view(path, np.vstack([r.scenario.route, path]), max_half=135.0)
-    fig, canvas, layer, clock = draw_scene(s, None, view, st.GIF_STYLE, trace=True)
+    views: list[View] | None = None
+    if view == "follow":
+        views = sdc_follow_views(s, size_m)
+        first, bounds = views[r.start], union_bounds(views[r.start : r.end + 1])
+    else:
+        path = r.trace[np.all(np.isfinite(r.trace), axis=1), :2]
+        first = compute_view(path, np.vstack([r.scenario.route, path]), max_half=135.0)
+        bounds = first.bounds
+    fig, canvas, layer, clock = draw_scene(
+        s, r.highlight, first, st.GIF_STYLE, trace=True, map_bounds=bounds, caption=r.caption
+    )
     dots, outline = _crash_marks(fig.axes[0], s, st.GIF_STYLE)
-    moving = [*layer.artists, clock, dots, outline]
-    for artist in moving:
-        artist.set_animated(True)
-    canvas.draw()
-    background = canvas.copy_from_bbox(fig.bbox)
-    images: list[Image.Image] = []
-    for frame in range(r.start, r.end + 1, every):
-        canvas.restore_region(background)
+
+    def update(frame: int) -> None:
         layer.update(frame)
         _update_crashes(dots, outline, r, frame)
         crashed = sum(f <= frame for f, _ in r.crashes)
         clock.set_text(clock_text(s, frame) + (f"   crashes: {crashed}" if crashed else ""))
-        for artist in moving:
-            fig.draw_artist(artist)
-        images.append(Image.fromarray(np.ascontiguousarray(np.asarray(canvas.buffer_rgba())[..., :3])))
+
+    moving = [*layer.artists, clock, dots, outline]
+    images = play(fig, canvas, moving, range(r.start, r.end + 1, every), update, views)
     return write_gif(images, Path(path_gif), fps)
 
 
-def render_state_frame(s: Scenario, state: SimState, env: int = 0) -> NDArray[np.uint8]:
-    """One RGB frame (uint8[H, W, 3]) of environment `env` of `state` (needs `record_trace=True`)."""
+def render_state_frame(
+    s: Scenario, state: SimState, env: int = 0, view: str = "follow", size_m: float = DEFAULT_FOLLOW_M
+) -> NDArray[np.uint8]:
+    """One RGB frame (uint8[H, W, 3]) of environment `env` of `state` (needs `record_trace=True`).
+
+    view "follow" (default): a `size_m` window ahead of the ego; "full": its path so far.
+    """
     if state.trace is None:
         raise ScenarioValidationError("state.trace", "render needs a state reset with record_trace=True")
+    check_view(view, size_m)
     frame = int(state.t[env])
     r = Rollout(s, state.trace[env, : s.num_frames], (), frame, frame)
     sc = rollout_scenario(s, r.trace)
     path = r.trace[np.all(np.isfinite(r.trace), axis=1), :2]
-    _, canvas, layer, clock = draw_scene(sc, None, compute_view(path[-1:], path), st.GIF_STYLE, trace=True)
+    shown = sdc_follow_views(sc, size_m)[frame] if view == "follow" else compute_view(path[-1:], path)
+    _, canvas, layer, clock = draw_scene(sc, None, shown, st.GIF_STYLE, trace=True, caption="simulated episode")
     layer.update(frame)
     clock.set_text(clock_text(sc, frame))
     canvas.draw()

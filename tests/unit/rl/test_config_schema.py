@@ -83,7 +83,8 @@ def test_left_out_keys_keep_the_dataclass_defaults() -> None:
 def test_the_schema_and_the_dataclasses_name_the_same_fields() -> None:
     td3 = {f.name for f in dataclasses.fields(TD3Hyperparams)}
     env = {f.name for f in dataclasses.fields(EnvSpec)} | {"num_envs", "eval_split"}
-    job = {f.name for f in dataclasses.fields(JobConfig)} - {"td3", "env", "num_envs", "eval_split"}
+    job = {f.name for f in dataclasses.fields(JobConfig)} - {"td3", "env", "num_envs", "eval_split", "publish"}
+    assert "publish" not in config_schema.JobSection.model_fields  # publishing is a command-line decision only
     assert set(config_schema.TD3Section.model_fields) == td3
     assert set(config_schema.EnvSection.model_fields) == env
     assert set(config_schema.JobSection.model_fields) == job

@@ -82,12 +82,12 @@ def test_same_step_autoreset(scenarios: ScenarioSet) -> None:
 
 def test_disabled_autoreset_and_reset_mask(scenarios: ScenarioSet) -> None:
     env = AlignADVVectorEnv(2, scenarios=scenarios, autoreset_mode=AutoresetMode.DISABLED)
-    env.reset(seed=0, options={"scenario_ids": ["s0", "s2"]})
+    env.reset(seed=0, options={"scenario_id": ["s0", "s2"]})
     _run_until_end(env)
     assert env.state is not None and env.state.done[0] and not env.state.done[1]
     with pytest.raises(EpisodeEndedError, match=r"sub-environment\(s\) 0 ended"):  # no silent frozen steps
         env.step(np.zeros((2, 2), np.float32))
-    env.reset(options={"reset_mask": np.array([True, False]), "scenario_ids": ["s1"]})
+    env.reset(options={"reset_mask": np.array([True, False]), "scenario_id": ["s1"]})
     assert not env.state.done[0] and env.pool.ids[int(env.state.row[0])] == "s1" and env.state.steps[1] > 0
     env.step(np.zeros((2, 2), np.float32))  # stepping works again once the ended one is reset
 
@@ -198,7 +198,7 @@ def test_wrong_actions_say_what_was_expected(scenarios: ScenarioSet, action: obj
     ("options", "message"),
     [
         ([1, 2], "options must be None or a dict with keys scenario_id, got a list"),
-        ({"scenario_ids": ["s0"]}, r"unknown reset option\(s\) scenario_ids \(known: scenario_id\)"),
+        ({"scenario_ids": ["s0"]}, r"unknown reset option\(s\) scenario_ids \(known: scenario_id; the scenario"),
         ({"scenario_id": "nope"}, "'nope' is not one of this env's 3 scenario ids"),
         ({"scenario_id": 3}, "a int is not one of"),
     ],
@@ -215,9 +215,11 @@ def test_bad_reset_options_say_what_was_expected(scenarios: ScenarioSet, options
         ({"reset_mask": np.array([True, False])}, r"bool array of shape \(3,\), got an array of shape \(2,\)"),
         ({"reset_mask": np.array([1, 0, 1])}, "dtype int64"),
         ({"reset_mask": "all"}, "got a str"),
-        ({"reset_mask": np.array([True, False, True]), "scenario_ids": ["s0"]}, r"1 id\(s\) for 2 resetting"),
-        ({"scenario_ids": "s0s1s2"}, "must be a list of 3 scenario id"),
-        ({"scenario_ids": ["s0", "s1", "zz"]}, "'zz' is not one of this env's scenario ids"),
+        ({"reset_mask": np.array([True, False, True]), "scenario_id": ["s0"]}, r"1 id\(s\) for 2 resetting"),
+        ({"scenario_id": "s0s1s2"}, "'s0s1s2' is not one of this env's scenario ids"),
+        ({"scenario_id": 7}, "must be a scenario id or a list of 3 id"),
+        ({"scenario_id": ["s0", "s1", "zz"]}, "'zz' is not one of this env's scenario ids"),
+        ({"scenario_ids": ["s0", "s1", "s2"]}, "the scenario option is 'scenario_id' in both envs"),
         ({"reset_masks": None}, "unknown reset option"),
     ],
 )
