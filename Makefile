@@ -8,7 +8,12 @@ STAMP  := $(VENV)/.alignadv-installed
 # pytest workers: both cores of the reference machine; override with `make test XDIST=0`.
 XDIST  ?= 2
 
-.PHONY: setup test test-fast lint format bench demo docker-demo proto clean help
+# `make mlflow-ui`: the MLflow UI on the project's tracking store (what `alignadv train` writes).
+MLFLOW_STORE ?= runs/mlruns
+MLFLOW_HOST  ?= 127.0.0.1
+MLFLOW_PORT  ?= 5000
+
+.PHONY: setup test test-fast lint format bench demo docker-demo proto clean help mlflow-ui
 
 help:  ## list targets
 	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -47,6 +52,11 @@ bench: $(STAMP)  ## benchmarks; JSON results under benchmarks/results/
 
 demo: $(STAMP)  ## import the real scenarios, summarise and render them to runs/demo/
 	$(PY) -m alignadv.demo
+
+mlflow-ui: $(STAMP)  ## MLflow UI on the runs' tracking store (runs/mlruns) at http://127.0.0.1:5000 (MLFLOW_PORT=...)
+	@mkdir -p $(MLFLOW_STORE)/artifacts
+	$(VENV)/bin/mlflow ui --backend-store-uri "sqlite:///$(abspath $(MLFLOW_STORE))/mlflow.db" \
+		--default-artifact-root "$(abspath $(MLFLOW_STORE))/artifacts" --host $(MLFLOW_HOST) --port $(MLFLOW_PORT)
 
 docker-demo:  ## the demo in the Docker image (docker compose), writing to ./runs as the host user
 	mkdir -p runs

@@ -145,7 +145,7 @@ def _gifs(
             bool(rule.solvable[i, j]),
         )
         rollout = dataclasses.replace(record_rollout(s, expert), highlight=adversary, caption=caption)
-        target = inside(out, f"{s.id}.expert.gif" if j == 0 else f"{s.id}.candidate{j}.expert.gif")
+        target = inside(out, f"{base.id}.expert.gif" if j == 0 else f"{base.id}.candidate{j}.expert.gif")
         paths.append(str(render_rollout_gif(rollout, target, view=view, size_m=size)))
     return paths
 

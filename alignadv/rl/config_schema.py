@@ -168,12 +168,24 @@ def parse_override(item: str) -> tuple[str, str, Any]:
     section, key = parts
     if section not in SECTIONS:
         raise ConfigError(f"{where}: unknown section '{section}' (sections: {', '.join(SECTIONS)})")
-    value = _parse_yaml(text, where) if text.strip() else ""
+    value = _parse_value(text, where)
     if isinstance(value, str) and _NUMBER.fullmatch(value.strip()):
         value = float(value)
     if isinstance(value, dict):
         raise ConfigError(f"{where}: a value is a scalar or a list, not a mapping")
     return section, key, value
+
+
+def _parse_value(text: str, where: str) -> Any:
+    import yaml
+
+    if not text.strip():
+        return ""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise ConfigError(f"{where}: the value is not valid YAML ({' '.join(str(problem).split())})") from None
 
 
 def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> tuple[dict[str, Any], dict[tuple[str, str], str]]:
