@@ -2,7 +2,8 @@
 # TD3 with CAT's hyperparameters, independently seeded (seed 2), trained to 100 k env steps on the raycast
 # vehicle dynamics (2026-12-16; the 500 k run on the earlier kinematic model is in git history), resumable
 # across sessions (results/experts/e2/resume_point). Exported as a policy bundle when finished.
-#   alignadv train --config configs/td3_expert_e2.yaml [--resume]
+#   alignadv train --config configs/td3_expert_e2.yaml [--resume]             # writes runs/rl/expert_e2 only
+#   alignadv train --config configs/td3_expert_e2.yaml --resume --publish     # ... and re-records results/experts/e2
 td3:                      # alignadv.rl.config.TD3Hyperparams fields (unlisted ones keep CAT's defaults)
   actor_hiddens: [256, 256]
   critic_hiddens: [256, 256]
@@ -30,10 +31,10 @@ env:                      # alignadv.rl.env_adapter.EnvSpec fields + num_envs, e
   num_envs: 1             # sub-environments of the batched simulator (1: exact step counts, as CAT)
   eval_split: test
 job:
-  run_dir: runs/rl/expert_e2            # full checkpoints with the replay buffer (gitignored)
-  results_dir: results/experts/e2     # curve.json/png, eval_latest.json, resume_point/ (committed)
+  run_dir: runs/rl/expert_e2             # everything the run writes: checkpoints, curve, bundle, logs (gitignored)
+  results_dir: results/experts/e2        # recorded results: read by --resume; written only with --publish
   checkpoint_every_steps: 25000
   refill_steps: 10000                    # replay re-fill when resuming from the resume point
-  tracking_uri: null                     # null: file store runs/mlruns; or http://host:5000
+  tracking_uri: null                     # null: the sqlite store runs/mlruns/mlflow.db (make mlflow-ui); or http://host:5000
   experiment: alignadv-td3-experts
   eval_gifs: 0

@@ -1,7 +1,9 @@
 # TD3 log-replay training (background agents replay their logs; no adversary) on the synthesised
 # default set's training split (382 of synthesize(480, seed=0)), evaluated every 25 k env steps on
 # all 98 test scenarios with the deterministic policy. Hyperparameters are CAT's (paper §5).
-#   alignadv train --config configs/td3_log_replay.yaml [--steps N] [--seed S] [--run-dir DIR] [--resume] [--json]
+#   alignadv train --config configs/td3_log_replay.yaml [--steps N] [--seed S] [--run-dir DIR] [--set td3.KEY=VALUE]
+#                  [--resume] [--print-config] [--json]          # writes under runs/ only
+#   add --publish to re-record results/rl/log_replay (curve, latest eval, bundle, resume point)
 td3:                      # alignadv.rl.config.TD3Hyperparams fields (unlisted ones keep CAT's defaults)
   actor_hiddens: [256, 256]
   critic_hiddens: [256, 256]
@@ -29,10 +31,10 @@ env:                      # alignadv.rl.env_adapter.EnvSpec fields + num_envs, e
   num_envs: 1             # sub-environments of the batched simulator (1: exact step counts, as CAT)
   eval_split: test
 job:
-  run_dir: runs/rl/log_replay            # full checkpoints with the replay buffer (gitignored)
-  results_dir: results/rl/log_replay     # curve.json/png, eval_latest.json, resume_point/ (committed)
+  run_dir: runs/rl/log_replay            # everything the run writes: checkpoints, curve, bundle, logs (gitignored)
+  results_dir: results/rl/log_replay     # recorded results: read by --resume; written only with --publish
   checkpoint_every_steps: 25000
   refill_steps: 10000                    # replay re-fill when resuming from the resume point
-  tracking_uri: null                     # null: file store runs/mlruns; or http://host:5000
+  tracking_uri: null                     # null: the sqlite store runs/mlruns/mlflow.db (make mlflow-ui); or http://host:5000
   experiment: alignadv-td3
   eval_gifs: 0
