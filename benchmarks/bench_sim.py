@@ -141,6 +141,35 @@ def _core_only(scenarios: list[Scenario], b: int, steps: int, sim_config: SimCon
     return {"B": b, "scenario_steps_per_s": b * steps / dt, "active_steps_per_s": n / dt}
 
 
+def _vs_before(scenarios: list[Scenario], quick: bool, repeats: int = 3) -> dict[str, Any]:
+    """Throughput kept against the earlier model (BEFORE) on single env, B = 256 and observation off (B = 1024):
+    the two models are measured alternately, `repeats` times each, and each keeps its best run, so a burst of
+    load on this shared machine cannot fall on one model only."""
+    steps, vsteps = (300, 20) if quick else (1000, 60)
+    cases = {
+        "single": (lambda cfg: _single(scenarios, steps, cfg), "steps_per_s"),
+        "vector_256": (
+            lambda cfg: _vector(scenarios, 256, 20 if quick else 60, sim_config=cfg),
+            "scenario_steps_per_s",
+        ),
+        "obs_off_core": (lambda cfg: _core_only(scenarios, 1024, vsteps, cfg), "active_steps_per_s"),
+    }
+    best: dict[str, dict[str, float]] = {"now": {}, "before": {}}
+    for _ in range(repeats):
+        for name, (measure, key) in cases.items():
+            for label, cfg in (("now", SimConfig()), ("before", BEFORE)):
+                value = float(measure(cfg)[key])
+                best[label][name] = max(best[label].get(name, 0.0), value)
+    kept = {k: best["now"][k] / best["before"][k] for k in cases}
+    return {
+        "before_config": {"dynamics": BEFORE.dynamics, "contact_response": BEFORE.contact_response},
+        "best_of": repeats,
+        "now": {k: round(v, 1) for k, v in best["now"].items()},
+        "before": {k: round(v, 1) for k, v in best["before"].items()},
+        "kept": {k: {"ratio": round(v, 3), "target": KEEP, "met": v >= KEEP} for k, v in kept.items()},
+    }
+
+
 def _batched_resets(scenarios: list[Scenario], b: int, repeats: int) -> float:
     env = AlignADVVectorEnv(b, scenarios=scenarios)
     env.reset(seed=0)
@@ -233,20 +262,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     hw = _peer(
         ["benchmarks/highway/bench_highway.py", "--steps", str(steps // 2)], HW_PY, "benchmarks/highway/setup.sh", 900
     )
-    before = {
-        "config": {"dynamics": BEFORE.dynamics, "contact_response": BEFORE.contact_response},
-        "single": _single(scenarios, steps, BEFORE),
-        "vector_256": _vector(scenarios, 256, 20 if quick else 78, sim_config=BEFORE),
-        "obs_off_core": _core_only(scenarios, 1024, 20 if quick else 100, BEFORE),
-    }
-    now_256 = next((v for v in ours["vector"] if v["B"] == 256), ours["vector"][-1])
-    keep = {
-        "single": ours["single"]["steps_per_s"] / before["single"]["steps_per_s"],
-        "vector_256": now_256["scenario_steps_per_s"] / before["vector_256"]["scenario_steps_per_s"],
-        "obs_off_core": ours["obs_off_core"]["active_steps_per_s"] / before["obs_off_core"]["active_steps_per_s"],
-    }
-    ours["vs_before"] = {"before": before, "kept": {k: {"ratio": round(v, 3), "target": KEEP, "met": v >= KEEP}
-                                                   for k, v in keep.items()}}  # fmt: skip
+    ours["vs_before"] = _vs_before(scenarios, quick)
     ratios = _ratios(ours, md)
     v256 = next((v for v in ours["vector"] if v["B"] == 256), ours["vector"][-1])
     head = f"single {ours['single']['steps_per_s']:.0f}/s, B=256 {v256['scenario_steps_per_s']:.0f}/s"

@@ -1,4 +1,5 @@
-"""The MetaDrive transfer check inside `make bench`: `benchmarks/metadrive/transfer_check.sh` on the expert bundles.
+"""The MetaDrive transfer check inside `make bench` (results: this benchmark's `transfer_check.json`, the check's own
+report `transfer.json`): `benchmarks/metadrive/transfer_check.sh` on the expert bundles.
 
 Drives `results/experts/e1` and `e2` and two constant actions in our simulator and in MetaDrive 0.4.3 on the
 real files and replays our action sequences open loop in MetaDrive (the script's docstring says how);
