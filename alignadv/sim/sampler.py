@@ -6,6 +6,11 @@ so a seeded reset is reproducible. A sampler can be swapped at run time (`env.se
 e.g. by a curriculum), and `WeightedSampler.set_weights` re-weights in place (the paper's W over
 the scenario library). A new sampling rule is one new class registered in `SAMPLERS` (STYLE
 habit 3). Samplers never touch simulator state.
+
+This module is the environments' reset hook (they sit in the simulator layer and cannot import the
+curriculum); the curriculum's own samplers over the scenario library — the paper's uniform, static,
+history and capability-aligned rules — live in `alignadv/curriculum/samplers.py` and implement this
+`ScenarioSampler`, so any of them can be handed to an env.
 """
 
 from __future__ import annotations
