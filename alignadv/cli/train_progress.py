@@ -64,7 +64,7 @@ class LiveProgress:
             speed_estimate_period=30.0,
         )
         self.task = self.bar.add_task("train", total=None, start=False)
-        self.status = Text("starting Ray and building the algorithm ...", style="dim")
+        self.status = Text("starting Ray, building the algorithm and its scenarios ...", style="dim")
         self.last_eval = ""
         self.live = Live(Group(self.bar, self.status), console=console, refresh_per_second=4, transient=False)
 

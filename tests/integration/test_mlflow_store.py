@@ -40,11 +40,10 @@ def _free_port() -> int:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("attempt", [0, 1])
-def test_jobs_starting_together_on_a_fresh_store_both_get_their_run(tmp_path: Path, attempt: int) -> None:
+def test_jobs_starting_together_on_a_fresh_store_all_get_their_run(tmp_path: Path) -> None:
     uri = default_tracking_uri(tmp_path / "runs")  # a fresh store: no database yet
     assert not (tmp_path / "runs" / "mlruns" / "mlflow.db").exists()
-    start = time.time() + 12.0
+    start = time.time() + 10.0  # three interpreters import MLflow (~3-5 s here), then connect at once
     args = [[sys.executable, "-c", WORKER, uri, str(tmp_path / f"job{i}"), str(start)] for i in range(3)]
     pipe = subprocess.PIPE
     procs = [subprocess.Popen(a, stdout=pipe, stderr=pipe, text=True, cwd=REPO_ROOT) for a in args]

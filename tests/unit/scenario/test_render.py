@@ -116,8 +116,13 @@ def test_gif_frame_count_and_duration(scenario, tmp_path: Path) -> None:  # type
 
 def test_gif_of_91_frames_is_fast(scenario, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     start = time.perf_counter()
-    path = render_gif(scenario, tmp_path / "s.gif", every=1)
-    assert time.perf_counter() - start < 8.0  # ~1 s on a laptop core; generous for CI
+    path = render_gif(scenario, tmp_path / "s.gif", every=1, view="full")  # blits over a cached map
+    full_s = time.perf_counter() - start
+    assert full_s < 8.0  # ~1 s on a laptop core; generous for CI
+    assert Image.open(path).n_frames == 91
+    start = time.perf_counter()
+    path = render_gif(scenario, tmp_path / "f.gif", every=1)  # the default follow window redraws each frame
+    assert time.perf_counter() - start < max(8.0, 2.5 * full_s)  # ~1.3x the blitted GIF (same run, same load)
     assert Image.open(path).n_frames == 91
 
 
