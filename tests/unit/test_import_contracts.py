@@ -115,11 +115,11 @@ def test_contracts_cover_the_packages_that_exist() -> None:
 
 
 def test_contract_gaps_names_a_new_core_package_and_services(tmp_path: Path) -> None:
-    for pkg in ("alignadv/generator", "services/generator", "services/evaluator"):
+    for pkg in ("alignadv/predictor", "services/generator", "services/evaluator"):
         (tmp_path / pkg).mkdir(parents=True)
         (tmp_path / pkg / "__init__.py").write_text("")
     assert contract_gaps(tmp_path, _config()) == [
-        "alignadv/generator exists: replace 'alignadv.generator.**' by 'alignadv.generator' in the "
+        "alignadv/predictor exists: replace 'alignadv.predictor.**' by 'alignadv.predictor' in the "
         "no-service-frameworks contract (pyproject.toml)",
         "services/ exists: add 'services' to [tool.importlinter] root_packages (pyproject.toml)",
         "services/ holds ['services.evaluator', 'services.generator']: add an independence contract over all "
