@@ -275,9 +275,8 @@ def write_map_report(report: dict[str, Any], out_dir: Path | str, synth_label: s
         for label, color in (("synthetic", "#3b7dd8"), ("real", "#e8833a")):
             x = report["_samples"][label][k]
             if len(x):
-                ax.hist(
-                    np.clip(x, lo, hi), bins=edges.tolist(), density=True, alpha=0.55, color=color, label=f"{label} ({len(x)})"
-                )
+                label_n = f"{label} ({len(x)})"
+                ax.hist(np.clip(x, lo, hi), bins=edges.tolist(), density=True, alpha=0.55, color=color, label=label_n)
         ax.set_title(f"{k} [{unit}] ({report['statistics'][k]['grade']})", fontsize=9)
         ax.tick_params(labelsize=8)
         ax.legend(fontsize=7)
