@@ -33,7 +33,7 @@ def setup() -> tuple[Forecaster, dict[str, torch.Tensor], torch.Tensor, torch.Te
 def test_loss_is_log2_at_initialisation() -> None:
     model, x, tau_w, tau_l = setup()
     loss, margin = dpo_loss(model, copy.deepcopy(model), x, tau_w, tau_l)
-    assert math.isclose(float(loss), math.log(2.0), rel_tol=1e-6) and abs(float(margin)) < 1e-6
+    assert math.isclose(float(loss.detach()), math.log(2.0), rel_tol=1e-6) and abs(float(margin)) < 1e-6
 
 
 def test_a_gradient_step_raises_the_preferred_likelihood_ratio() -> None:
