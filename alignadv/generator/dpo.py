@@ -30,11 +30,10 @@ import torch
 from numpy.typing import NDArray
 
 from alignadv.expert.evaluate import evaluate
-from alignadv.generator.features import Features, concat, extract
+from alignadv.generator.features import Features, adversary_of, concat, extract
 from alignadv.generator.forecast import forecast
 from alignadv.generator.model import Forecaster, as_tensors, log_prob
 from alignadv.generator.selection import variant_from_future
-from alignadv.scenario.stats import adversary_candidate
 from alignadv.scenario.types import Scenario
 
 BETA = 0.05
@@ -59,13 +58,10 @@ def adversary_features(scenarios: Sequence[Scenario], model: Forecaster) -> tupl
     """φ_his of every scenario's adversary candidate (scenarios without one are left out: their indices)."""
     parts, kept = [], []
     for i, s in enumerate(scenarios):
-        a = adversary_candidate(s)
-        h = model.fcfg.history
-        if a is None or s.current_index - h + 1 < 0 or not s.agents.valid[a, s.current_index - h + 1 :
-                                                                          s.current_index + 1].all():  # fmt: skip
-            continue
-        parts.append(extract(s, np.array([a]), model.fcfg))
-        kept.append(i)
+        a = adversary_of(s, model.fcfg)
+        if a is not None:
+            parts.append(extract(s, np.array([a]), model.fcfg))
+            kept.append(i)
     return concat(parts), kept
 
 

@@ -85,6 +85,18 @@ def concat(parts: Sequence[Features]) -> Features:
     return Features(**values)
 
 
+def adversary_of(s: Scenario, cfg: FeatureConfig) -> int | None:
+    """The scenario's adversary candidate (`scenario.stats.adversary_candidate`) when it has the full history
+    φ_his needs (valid over the `cfg.history` frames up to `current_index`), else None."""
+    from alignadv.scenario.stats import adversary_candidate
+
+    a, c = adversary_candidate(s), s.current_index
+    lo = c - cfg.history + 1
+    if a is None or lo < 0 or not s.agents.valid[a, lo : c + 1].all():
+        return None
+    return a
+
+
 def _type_slot(t: int) -> int:
     return {int(AgentType.VEHICLE): 1, int(AgentType.PEDESTRIAN): 2, int(AgentType.CYCLIST): 3}.get(int(t), 0)
 

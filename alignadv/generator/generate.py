@@ -28,11 +28,10 @@ from numpy.typing import NDArray
 
 from alignadv.expert.evaluate import ExpertVerdicts, evaluate
 from alignadv.generator.config import FeatureConfig
-from alignadv.generator.features import concat, extract
+from alignadv.generator.features import adversary_of, concat, extract
 from alignadv.generator.forecast import forecast
 from alignadv.generator.model import Forecaster
 from alignadv.generator.selection import Choice, collision_probabilities, poses, select, variant_from_future
-from alignadv.scenario.stats import adversary_candidate
 from alignadv.scenario.types import AdversarialVariant, Scenario
 
 Mode = Literal["replay", "vanilla", "solvable"]
@@ -100,9 +99,8 @@ def generate(
     t0 = time.perf_counter()
     agents = []
     for s in scenarios:
-        a = adversary_candidate(s)
-        c = s.current_index
-        if a is None or c - cfg.history + 1 < 0 or not s.agents.valid[a, c - cfg.history + 1 : c + 1].all():
+        a = adversary_of(s, cfg)
+        if a is None:
             raise GenerationError(f"{s.id}: no adversary candidate with a full 1 s history")
         agents.append(a)
     f = concat([extract(s, np.array([a]), cfg) for s, a in zip(scenarios, agents, strict=True)])
