@@ -195,7 +195,57 @@ def compare_command(
     err_console.print(f"wrote {', '.join(str(p) for p in paths.values())}", highlight=False)
 
 
+def _map_table(rows: dict[str, dict[str, Any]]) -> Table:
+    table = Table(title="map statistics (trimmed W1 / real spread)", title_justify="left", header_style="bold")
+    for col in ("statistic", "unit", "synth p10/p50/p90", "real p10/p50/p90", "trimmed W1", "/ real spread", "grade"):
+        table.add_column(col, justify="left" if col in {"statistic", "unit", "grade"} else "right")
+
+    def num(x: float | None, fmt: str = ".3g") -> str:
+        return "-" if x is None else format(x, fmt)
+
+    for k, r in rows.items():
+        pcts = ["/".join(num(d[q]) for q in ("p10", "p50", "p90")) for d in (r["synthetic"], r["real"])]
+        table.add_row(k, r["unit"], *pcts, num(r["w1_trimmed"]), num(r["w1_rel"], ".2f"), r["grade"])
+    return table
+
+
+def map_stats_command(
+    synth_dir: Annotated[Path, typer.Argument(metavar="SYNTH_DIR", help="Synthesised dataset folder.")],
+    real_dir: Annotated[Path, typer.Argument(metavar="REAL_DIR", help="Imported real dataset folder.")],
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", metavar="DIR", help="Folder for the report files (default: <runs_dir>/data/map_stats)."),
+    ] = None,
+    real_source: Annotated[
+        str, typer.Option("--real-source", help="Real scenarios to use: a source name or 'all'.")
+    ] = "all",
+    split: Annotated[str | None, typer.Option("--split", help="Use only this split of SYNTH_DIR.")] = None,
+    json_output: Annotated[bool, typer.Option("--json", help="Print exactly one JSON document.")] = False,
+) -> None:
+    """Compare the maps and routes of two sets: lane spacing and count, curvature, junction turns, the route's
+    turn and tightest radius in its first 30 m, the SDC's initial speed (`alignadv.scenario.map_stats`)."""
+    from alignadv.scenario.map_stats import compare_maps, write_map_report
+
+    synth = _load(synth_dir, None, split, "synthetic", json_output)
+    real = _load(real_dir, real_source, None, "real", json_output)
+    report = compare_maps(synth, real)
+    if out is None:
+        from alignadv.settings import get_settings, resolve_path
+
+        out = resolve_path(get_settings().runs_dir) / "data" / "map_stats"
+    labels = (f"synthetic ({synth_dir.name})", f"real {real_source} ({real_dir.name})")
+    paths = write_map_report(report, out, *labels)
+    doc = {k: v for k, v in report.items() if not k.startswith("_")}
+    doc |= {"synth": labels[0], "real": labels[1], "files": {k: str(v) for k, v in paths.items()}}
+    if json_output:
+        print_json(doc)
+        return
+    err_console.print(_map_table(report["statistics"]))
+    err_console.print(f"wrote {', '.join(str(p) for p in paths.values())}", highlight=False)
+
+
 def register(app: typer.Typer) -> None:
-    """Add `synth` and `compare` to the `data` group."""
+    """Add `synth`, `compare` and `map-stats` to the `data` group."""
     app.command("synth")(synth_command)
     app.command("compare")(compare_command)
+    app.command("map-stats")(map_stats_command)

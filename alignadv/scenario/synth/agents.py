@@ -20,6 +20,10 @@ CAR, TRUCK, CYCLIST, PEDESTRIAN = 0, 1, 2, 3
 
 KIND_TYPE = np.array([AgentType.VEHICLE, AgentType.VEHICLE, AgentType.CYCLIST, AgentType.PEDESTRIAN], dtype=np.int8)
 
+STOP_SIGN_WAIT_S: float = 1.0
+"""Seconds a driver stands still (< 0.3 m/s) within 3 m of a stop line before its stop sign counts as
+served (`conflicts.py`); a standing SDC start may hold longer (`sdc_population`)."""
+
 SDC_SIZE: tuple[float, float, float] = (4.8, 2.0, 1.6)
 """Metres (length, width, height) of the self-driving car: a mid-size SUV (MetaDrive's default car is
 4.5 x 1.85 m; the Waymo SDC box with sensors is 5.3 x 2.3 m)."""
@@ -33,7 +37,8 @@ class Population:
     v0_factor: desired speed / lane speed limit (dimensionless; cyclists, pedestrians: v0 in m/s);
     headway: IDM time gap T, s; s0: IDM jam distance, m; a: max acceleration, m/s^2;
     b: comfortable deceleration, m/s^2; curve: factor on the route's curve-speed cap;
-    politeness: MOBIL p (dimensionless).
+    politeness: MOBIL p (dimensionless); stop_hold: seconds stood at a stop line before a stop sign
+    counts as served.
     """
 
     kind: NDArray[np.int64]
@@ -47,6 +52,7 @@ class Population:
     b: NDArray[np.float64]
     curve: NDArray[np.float64]
     politeness: NDArray[np.float64]
+    stop_hold: NDArray[np.float64]
 
 
 def _u(rng: np.random.Generator, lo: float, hi: float, n: int) -> NDArray[np.float64]:
@@ -93,15 +99,22 @@ def sample_population(rng: np.random.Generator, kind: NDArray[np.int64]) -> Popu
     )  # fmt: skip
     tables = (car, truck, cyclist, walker)
     cols = {k: np.choose(np.clip(kind, 0, 3), [t[k] for t in tables]) for k in car}
-    return Population(kind=np.asarray(kind, dtype=np.int64), **cols)
+    return Population(kind=np.asarray(kind, dtype=np.int64), stop_hold=np.full(n, STOP_SIGN_WAIT_S), **cols)
 
 
-def sdc_population() -> Population:
-    """The SDC: a calm, human-like driver (T = 1.5 s, a = 1.5 m/s^2, b = 2 m/s^2, v0 = the limit)."""
+SDC_SPEED_FACTOR: tuple[float, float] = (0.5, 0.95)
+"""Range of the SDC's desired speed as a fraction of the limit (drawn per scenario): logged SDCs drive
+cautiously, below the limit in town (the real SDC median speed at a log's start is ~5 m/s)."""
+
+
+def sdc_population(stop_hold_s: float = STOP_SIGN_WAIT_S, v0_factor: float = 1.0) -> Population:
+    """The SDC: a calm, human-like driver (T = 1.5 s, a = 1.5 m/s^2, b = 2 m/s^2, v0 = v0_factor x the
+    limit) that stands `stop_hold_s` seconds at a stop sign."""
     one = np.ones(1)
     return Population(
         kind=np.zeros(1, dtype=np.int64), length=one * SDC_SIZE[0], width=one * SDC_SIZE[1], height=one * SDC_SIZE[2],
-        v0_factor=one, headway=one * 1.5, s0=one * 2.0, a=one * 1.5, b=one * 2.0, curve=one, politeness=one * 0.3,
+        v0_factor=one * v0_factor, headway=one * 1.5, s0=one * 2.0, a=one * 1.5, b=one * 2.0, curve=one,
+        politeness=one * 0.3, stop_hold=one * stop_hold_s,
     )  # fmt: skip
 
 

@@ -13,7 +13,7 @@ from types import MappingProxyType
 from alignadv.scenario.types import HISTORY_FRAMES
 
 DEFAULT_FAMILY_WEIGHTS: Mapping[str, float] = MappingProxyType(
-    {"intersection": 0.3, "t_junction": 0.2, "straight": 0.2, "curved": 0.15, "merge": 0.15}
+    {"intersection": 0.32, "t_junction": 0.23, "straight": 0.17, "curved": 0.18, "merge": 0.10}
 )
 """Share of each road family; urban junctions dominate, as in WOMD (most logs are city driving)."""
 

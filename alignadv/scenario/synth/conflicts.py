@@ -2,7 +2,8 @@
 
 Each is a point on the agent's route; IDM treats the nearest one as a stopped leader. Signals:
 stop for red if the stop needs at most `B_RED`, for yellow if at most `B_YELLOW` (else run the
-yellow, a decision that sticks). Stop signs: a full stop of `STOP_SIGN_WAIT_S`, then gap acceptance.
+yellow, a decision that sticks). Stop signs: a full stop of each driver's `stop_hold` seconds
+(`agents.STOP_SIGN_WAIT_S`), then gap acceptance.
 Conflict zones (where junction lanes cross or merge, `tables.py`): an agent waits before its zone
 while a conflicting agent is inside it, or while one that has priority (higher route rank; equal rank:
 first to arrive; or one that can no longer stop) would arrive before this agent has cleared the zone
@@ -31,8 +32,6 @@ B_YELLOW: float = 2.8
 """m/s^2: ... and for yellow if at most this; otherwise they clear the junction on yellow."""
 B_COMMIT: float = 4.0
 """m/s^2: an agent that would need more than this to stop before a conflict zone has committed."""
-STOP_SIGN_WAIT_S: float = 1.0
-"""Seconds stood still (< 0.3 m/s) within 3 m of a stop line before a stop sign counts as served."""
 HORIZON_S: float = 9.0
 """Seconds: agents arriving at a conflict zone later than this are ignored."""
 
@@ -81,7 +80,7 @@ def stop_sign_obstacles(st: TrafficState, tab: RouteTables, idx: I, dt: float) -
         pending = tab.stop_sign[r] & ~st.released[idx] & (front < tab.stop_u[r] + 0.5)
         at_line = pending & (st.v[idx] < 0.3) & (tab.stop_u[r] - front < 3.0)
     st.stop_wait[idx] = np.where(at_line, st.stop_wait[idx] + dt, 0.0)
-    st.released[idx] |= st.stop_wait[idx] >= STOP_SIGN_WAIT_S
+    st.released[idx] |= st.stop_wait[idx] >= st.pop.stop_hold[idx]
     return np.where(pending & ~st.released[idx], tab.stop_u[r], np.inf)
 
 

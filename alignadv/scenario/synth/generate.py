@@ -21,7 +21,7 @@ import numpy as np
 from alignadv.errors import SynthesisError
 from alignadv.scenario.quality import QualityReport, check_scenario
 from alignadv.scenario.stats import InteractionStats, interaction_stats
-from alignadv.scenario.synth.agents import CAR, sample_population, sdc_population
+from alignadv.scenario.synth.agents import CAR, SDC_SPEED_FACTOR, STOP_SIGN_WAIT_S, sample_population, sdc_population
 from alignadv.scenario.synth.batch import Job, simulate
 from alignadv.scenario.synth.config import SynthConfig
 from alignadv.scenario.synth.families import FAMILIES
@@ -34,7 +34,7 @@ from alignadv.scenario.synth.traffic import SimLog
 from alignadv.scenario.synth.workers import die_with_parent
 from alignadv.scenario.types import DT, Scenario
 
-GENERATOR_VERSION = "alignadv-synth-1"
+GENERATOR_VERSION = "alignadv-synth-2"
 """Written into every scenario's metadata; bump when the synthesis changes what a seed produces."""
 
 
@@ -72,7 +72,21 @@ def _sdc_start(net: Network, rng: np.random.Generator, limit: np.ndarray) -> tup
     """(route, station m, speed m/s) of the SDC at simulation start, from the family's choices."""
     weights = np.array([c[2] for c in net.sdc_choices])
     route, u, _ = net.sdc_choices[int(rng.choice(len(weights), p=weights / weights.sum()))]
-    return int(route), float(u), float(limit[route] * rng.uniform(0.3, 0.95))
+    return int(route), float(u), float(limit[route] * rng.uniform(*net.sdc_speed))
+
+
+def _release(net: Network, warmup_s: float) -> float:
+    """Apply the SDC's release time (`Network.sdc_release_s`, seconds after the first recorded frame):
+    its signal group (0) turns green then (the plan's offset). Returns the seconds the SDC stands at a
+    stop sign before going (its `stop_hold`: until the release for an SDC standing from the start)."""
+    if net.sdc_release_s is None:
+        return STOP_SIGN_WAIT_S
+    t = warmup_s + net.sdc_release_s  # seconds after the simulation start
+    if net.plan is not None:
+        plan = net.plan
+        cycle = sum(plan.green_s) + len(plan.green_s) * (plan.yellow_s + plan.all_red_s)
+        net.plan = replace(plan, offset_s=float(-t % cycle))  # group 0's green begins at tau = 0
+    return max(STOP_SIGN_WAIT_S, t)
 
 
 def prepare(index: int, family: str, attempt: int, cfg: SynthConfig) -> Draft:
@@ -83,7 +97,10 @@ def prepare(index: int, family: str, attempt: int, cfg: SynthConfig) -> Draft:
     limit = np.array([net.lanes[r.lanes[0]].speed_limit for r in net.routes])
     sdc = _sdc_start(net, rng, limit)
     duration = (round(cfg.warmup_s / DT) + cfg.frames) * DT
-    lay = layout(rng, net, tab, limit, sdc, sdc_population(), duration)
+    hold = _release(net, cfg.warmup_s)
+    factor = float(rng.uniform(*SDC_SPEED_FACTOR))
+    sdc = (sdc[0], sdc[1], min(sdc[2], factor * float(limit[sdc[0]])))
+    lay = layout(rng, net, tab, limit, sdc, sdc_population(hold, factor), duration)
     return Draft(index, family, attempt, rng, net, Job(net, tab, lay), sdc[0])
 
 

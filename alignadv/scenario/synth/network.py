@@ -139,6 +139,11 @@ class Network:
     """Parking slots: (centre float64[2] metres, heading radians) along the curbs."""
     sdc_choices: list[tuple[int, float, float]] = field(default_factory=list)
     """Where the SDC may start: (route, u at simulation start in metres, weight)."""
+    sdc_speed: tuple[float, float] = (0.3, 0.95)
+    """The SDC's speed at simulation start, as a range of fractions of its route's speed limit."""
+    sdc_release_s: float | None = None
+    """For an SDC standing at a stop line: seconds after the first recorded frame at which its light turns
+    green (`plan` group 0) or its stop sign counts as served (`generate.prepare` applies it); None: as drawn."""
     metadata: dict[str, str] = field(default_factory=dict)
 
     def add_lane(self, lane: MapLane) -> int:

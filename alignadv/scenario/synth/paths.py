@@ -87,6 +87,91 @@ def connector(
     return resample(pts, spacing)
 
 
+TURN_LEAD_M: float = 1.5
+"""Metres of straight lane a turning connector keeps at each end before its arc (as junction
+connectors in real maps do): the turn starts past the stop line and ends aligned with the exit."""
+
+
+def turn_geometry(p0: NDArray[np.float64], h0: float, p1: NDArray[np.float64], h1: float) -> tuple[float, float, float]:
+    """(turn angle rad, signed, left positive; metres from p0 to the corner Q; metres from Q to p1), where Q
+    is the intersection of the entry line (p0, heading h0) and the exit line (p1, heading h1). NaN distances
+    if the lines are (anti-)parallel or meet behind p0 / ahead of p1."""
+    d0 = np.array([np.cos(h0), np.sin(h0)])
+    d1 = np.array([np.cos(h1), np.sin(h1)])
+    turn = float(np.angle(np.exp(1j * (h1 - h0))))
+    det = d0[0] * d1[1] - d0[1] * d1[0]  # p0 + s_in d0 + s_out d1 = p1, by Cramer's rule
+    if abs(det) < 1e-9:
+        return turn, float("nan"), float("nan")
+    rhs = np.asarray(p1, dtype=np.float64) - np.asarray(p0, dtype=np.float64)
+    s_in = (rhs[0] * d1[1] - rhs[1] * d1[0]) / det
+    s_out = (d0[0] * rhs[1] - d0[1] * rhs[0]) / det
+    if s_in <= 0.0 or s_out <= 0.0:
+        return turn, float("nan"), float("nan")
+    return turn, float(s_in), float(s_out)
+
+
+def turn_radius(p0: NDArray[np.float64], h0: float, p1: NDArray[np.float64], h1: float,
+                lead: float = TURN_LEAD_M) -> float:  # fmt: skip
+    """Metres: radius of the arc `arc_connector` draws between the two poses (inf for a straight, NaN if none fits)."""
+    turn, s_in, s_out = turn_geometry(p0, h0, p1, h1)
+    if abs(turn) < 1e-3:
+        return float("inf")
+    return (min(s_in, s_out) - lead) / np.tan(0.5 * abs(turn))
+
+
+def arc_connector(
+    p0: NDArray[np.float64], h0: float, p1: NDArray[np.float64], h1: float, lead: float = TURN_LEAD_M,
+    spacing: float = GRID_M,
+) -> NDArray[np.float64]:  # fmt: skip
+    """Junction turn from pose (p0, h0) to (p1, h1): straight, circular arc, straight, float64[K, 2].
+
+    The arc is tangent to both lane lines and as wide as the geometry allows with `lead` metres of
+    straight at the tighter end (`turn_radius`); the longer end keeps the rest as a straight run. Falls
+    back to the Bezier `connector` where the lines do not meet ahead (straight or S-shaped movements).
+    """
+    turn, s_in, s_out = turn_geometry(p0, h0, p1, h1)
+    radius = turn_radius(p0, h0, p1, h1, lead)
+    if abs(turn) < 1e-3 or not np.isfinite(radius) or radius <= 0.0:
+        return connector(p0, h0, p1, h1, spacing)
+    p0, p1 = np.asarray(p0, dtype=np.float64), np.asarray(p1, dtype=np.float64)
+    d0, d1 = np.array([np.cos(h0), np.sin(h0)]), np.array([np.cos(h1), np.sin(h1)])
+    t = radius * np.tan(0.5 * abs(turn))
+    a, b = p0 + (s_in - t) * d0, p1 - (s_out - t) * d1
+    side = np.sign(turn)
+    centre = a + side * radius * np.array([-d0[1], d0[0]])
+    start = float(np.arctan2(a[1] - centre[1], a[0] - centre[0]))
+    parts = [line(tuple(p0), tuple(a), spacing), arc(tuple(centre), radius, start, start + turn, spacing),
+             line(tuple(b), tuple(p1), spacing)]  # fmt: skip
+    return resample(concat([q for q in parts if polyline_length(q) > 1e-6]), spacing)
+
+
+def u_turn(p0: NDArray[np.float64], h0: float, lateral: float, radius: float, lead: float = TURN_LEAD_M,
+           spacing: float = GRID_M) -> NDArray[np.float64]:  # fmt: skip
+    """A left U-turn from pose (p0, h0) ending `lateral` metres to the left of p0, heading back (h0 + pi).
+
+    A keyhole of three arcs of `radius` metres (right by beta, left by pi + 2 beta, right by beta, with
+    4 cos(beta) - 2 = lateral / radius; a plain semicircle when lateral = 2 radius) between straights of
+    `lead` metres, float64[K, 2]. Needs 0 < lateral <= 2 radius."""
+    beta = float(np.arccos(np.clip((lateral / radius + 2.0) / 4.0, -1.0, 1.0)))
+    fwd, left = np.array([np.cos(h0), np.sin(h0)]), np.array([-np.sin(h0), np.cos(h0)])
+    a = np.asarray(p0, dtype=np.float64) + lead * fwd
+    c1 = a - radius * left
+    c2 = a + radius * (2.0 * np.sin(beta) * fwd + (2.0 * np.cos(beta) - 1.0) * left)
+    c3 = a + radius * (4.0 * np.cos(beta) - 1.0) * left
+    b = a + lateral * left
+    s1 = h0 + 0.5 * np.pi  # polar angle of `a` seen from c1
+    s2 = h0 - beta - 0.5 * np.pi  # of the first joint seen from c2
+    s3 = h0 + np.pi + beta + 0.5 * np.pi  # of the second joint seen from c3
+    parts = [
+        line(tuple(p0), tuple(a), spacing),
+        arc(tuple(c1), radius, s1, s1 - beta, spacing),
+        arc(tuple(c2), radius, s2, s2 + np.pi + 2.0 * beta, spacing),
+        arc(tuple(c3), radius, s3, s3 - beta, spacing),
+        line(tuple(b), tuple(b - lead * fwd), spacing),
+    ]
+    return resample(concat([q for q in parts if polyline_length(q) > 1e-6]), spacing)
+
+
 def offset(points: NDArray[np.float64], lateral: float | NDArray[np.float64]) -> NDArray[np.float64]:
     """Shift float[K, 2] points `lateral` metres to the left of travel (negative = right)."""
     h = headings(points)

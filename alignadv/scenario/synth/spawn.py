@@ -39,8 +39,9 @@ SPEED_NOISE_TAU_S: float = 5.0
 """Seconds: correlation time of that fluctuation."""
 WANDER_AMPLITUDE_M: float = 0.2
 """Metres: largest lane-keeping weave amplitude (naturalistic lateral position sd is 0.1-0.25 m)."""
-WANDER_WAVELENGTH_M: tuple[float, float] = (60.0, 160.0)
-"""Metres of travel per weave period."""
+WANDER_WAVELENGTH_M: tuple[float, float] = (30.0, 120.0)
+"""Metres of travel per weave period (3-12 s at 10 m/s: the slow corrections of human lane keeping,
+which bend a logged path to 250-500 m radii on a straight lane, as in real logs)."""
 INITIAL_BRAKE: float = 1.5
 """m/s^2: initial speeds allow a stop at the next stop line with at most this deceleration."""
 

@@ -27,7 +27,10 @@ B_CURVE: float = 1.2
 
 VEHICLE_CLEARANCE_M: float = 3.0
 """Metres: two junction lanes conflict where their centre lines come closer than this - half a
-truck width each (1.25 m) plus 0.5 m margin, below the 3.3 m minimum lane width we build."""
+truck width each (1.25 m) plus 0.5 m margin; narrower lanes use their width less PARALLEL_MARGIN_M
+(`_lane_zones`), so that neighbouring parallel lanes never conflict."""
+PARALLEL_MARGIN_M: float = 0.2
+"""Metres: a vehicle conflict clearance stays this far below the narrower lane's width."""
 
 PEDESTRIAN_CLEARANCE_M: float = 2.5
 """Metres: the same for a crosswalk against a vehicle lane (1.25 m + 0.4 m + margin)."""
@@ -203,7 +206,8 @@ def _lane_zones(net: Network) -> dict[tuple[int, int], tuple[float, float]]:
             if np.linalg.norm(la.points[0] - lb.points[0]) < 0.5:
                 continue  # siblings from one lane diverge: car following handles them
             walkers = (a in walk) + (b in walk)
-            clearance = (VEHICLE_CLEARANCE_M, PEDESTRIAN_CLEARANCE_M, WALKER_CLEARANCE_M)[walkers]
+            vehicle = min(VEHICLE_CLEARANCE_M, min(net.lanes[a].width, net.lanes[b].width) - PARALLEL_MARGIN_M)
+            clearance = (vehicle, PEDESTRIAN_CLEARANCE_M, WALKER_CLEARANCE_M)[walkers]
             if np.any(boxes[a][0] - clearance > boxes[b][1]) or np.any(boxes[b][0] - clearance > boxes[a][1]):
                 continue  # bounding boxes too far apart
             diff = la.points[:, None, :] - lb.points[None]

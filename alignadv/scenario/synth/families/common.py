@@ -1,7 +1,9 @@
-"""Shared draws of the corridor families: road style (urban arterial or freeway), lengths, SDC start.
+"""Shared draws of the corridor families: road style (urban street, arterial or freeway), lengths, SDC start.
 
-Numbers: urban limits 11-17 m/s (25-38 mph), freeway 24-31 m/s (55-70 mph); lane widths 3.3-3.8 m
-(US 10-12 ft); demand 0.12-0.3 vehicles/s/lane urban, 0.2-0.45 freeway (430-1620 veh/h/lane, moderate to near capacity).
+Numbers: urban limits 8-15 m/s (30-54 km/h), freeway 24-31 m/s (55-70 mph); lane widths 2.8-4.2 m
+(`draw_lane_width`: narrow old city lanes to wide arterial lanes; freeways 3.5-3.9 m); urban roads
+have 1-6 lanes per direction (3-6: arterials), freeways 2-5; demand 0.12-0.3 vehicles/s/lane urban,
+0.2-0.45 freeway (430-1620 veh/h/lane, moderate to near capacity).
 Draws from the generator it is given; never simulates.
 """
 
@@ -46,7 +48,8 @@ class RoadStyle:
             parking=self.parking,
             parking_occupancy=self.parking_occupancy,
             pedestrian_rate=self.pedestrian_rate,
-            truck_share=float(rng.uniform(0.08, 0.2)) if self.freeway else float(rng.uniform(0.0, 0.08)),
+            truck_share=(float(rng.uniform(0.08, 0.2)) if self.freeway else float(rng.uniform(0.0, 0.08)))
+            * truck_factor(self.width),
             cyclist_share=0.0 if self.freeway else float(rng.uniform(0.0, 0.06)),
             lots=0 if self.freeway else int(rng.choice([0, 1, 2, 3], p=[0.3, 0.35, 0.25, 0.1])),
             lot_occupancy=float(rng.uniform(0.3, 0.9)),
@@ -62,14 +65,33 @@ class RoadStyle:
         }
 
 
+URBAN_LANES: tuple[tuple[int, ...], tuple[float, ...]] = ((1, 2, 3, 4, 5, 6), (0.2, 0.25, 0.22, 0.17, 0.1, 0.06))
+"""Lanes per direction of an urban corridor and their probabilities (3-6: arterials)."""
+LANE_WIDTH_M: tuple[float, float, float] = (2.8, 3.3, 4.3)
+"""Metres: (low, mode, high) of the triangular lane-width distribution of urban roads."""
+
+
+def draw_lane_width(rng: np.random.Generator, freeway: bool = False) -> float:
+    """Metres: a lane width (urban: triangular over LANE_WIDTH_M, below 4.2 m; freeway 3.5-3.9 m)."""
+    if freeway:
+        return float(rng.uniform(3.5, 3.9))
+    return float(min(rng.triangular(*LANE_WIDTH_M), 4.2))
+
+
+def truck_factor(width: float) -> float:
+    """Share of the usual truck traffic a lane of `width` metres carries (none below 3.0 m: a 2.6 m truck
+    beside a car would leave no room for either's lane keeping)."""
+    return float(np.clip((width - 3.0) / 0.4, 0.0, 1.0))
+
+
 def draw_style(rng: np.random.Generator, freeway_share: float) -> RoadStyle:
     freeway = bool(rng.random() < freeway_share)
-    parking = (not freeway) and bool(rng.random() < 0.7)
+    parking = (not freeway) and bool(rng.random() < 0.6)
     return RoadStyle(
         freeway=freeway,
-        lanes=int(rng.integers(2, 5) if freeway else rng.integers(1, 4)),
-        width=float(rng.uniform(3.5, 3.8) if freeway else rng.uniform(3.3, 3.7)),
-        limit=float(rng.uniform(24.0, 31.0) if freeway else rng.uniform(11.0, 17.0)),
+        lanes=int(rng.integers(2, 6) if freeway else rng.choice(URBAN_LANES[0], p=URBAN_LANES[1])),
+        width=draw_lane_width(rng, freeway),
+        limit=float(rng.uniform(24.0, 31.0) if freeway else rng.uniform(8.0, 15.0)),
         rate=float(rng.uniform(0.2, 0.45) if freeway else rng.uniform(0.12, 0.3)),
         parking=parking,
         parking_occupancy=float(rng.uniform(0.3, 0.9)) if parking else 0.0,

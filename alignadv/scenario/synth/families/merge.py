@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from alignadv.scenario.synth.families.common import corridor_length
+from alignadv.scenario.synth.families.common import corridor_length, draw_lane_width
 from alignadv.scenario.synth.families.corridor import CorridorSpec, build_corridor, straight_ref
 from alignadv.scenario.synth.network import LaneChange, MapLane, Network, Placement, Route, Source
 from alignadv.scenario.synth.paths import GRID_M, Lane, connector, corridor_lane, line, offset
@@ -58,14 +58,14 @@ def _ramp(net: Network, rng: np.random.Generator, spec: CorridorSpec, u_join: fl
 
 def build(rng: np.random.Generator) -> Network:
     """A road with 2-3 lanes per direction and an on-ramp on the forward side."""
-    limit = float(rng.uniform(15.0, 29.0))
+    limit = float(rng.uniform(12.0, 27.0))
     freeway = limit > 20.0
     u_join = float(rng.uniform(170.0, 230.0))
     acc_len = float(rng.uniform(120.0, 220.0))
     length = max(corridor_length(limit), u_join + acc_len + TAPER_M + 150.0)
     lanes = int(rng.integers(2, 4))
     spec = CorridorSpec(
-        ref=straight_ref(length), lanes_fwd=lanes, lanes_bwd=lanes, width=float(rng.uniform(3.5, 3.8)),
+        ref=straight_ref(length), lanes_fwd=lanes, lanes_bwd=lanes, width=draw_lane_width(rng, freeway),
         limit=limit, rate=float(rng.uniform(0.15, 0.35)),
         lane_type=LaneType.FREEWAY if freeway else LaneType.SURFACE_STREET,
         median=float(rng.uniform(3.0, 10.0)) if freeway else 0.0, truck_share=float(rng.uniform(0.05, 0.15)),

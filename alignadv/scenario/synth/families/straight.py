@@ -15,8 +15,8 @@ from alignadv.scenario.synth.network import Network
 
 
 def build(rng: np.random.Generator) -> Network:
-    """A straight two-way road, 1-4 lanes per direction."""
-    style = draw_style(rng, freeway_share=0.3)
+    """A straight two-way road, 1-6 lanes per direction."""
+    style = draw_style(rng, freeway_share=0.15)
     net = Network(family="straight")
     length = corridor_length(style.limit)
     spec = CorridorSpec(ref=straight_ref(length), **style.corridor_kwargs(rng))

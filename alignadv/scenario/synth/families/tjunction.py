@@ -1,58 +1,63 @@
 """T-junction family: a two-way major road with a stop-controlled minor road joining from one side.
 
-Minor-road drivers stop at the stop line (full stop, `conflicts.STOP_SIGN_WAIT_S`) and then accept a
-gap in the major-road traffic (left turns cross both directions, right turns merge into one); a major
-road left turn yields to oncoming traffic; walkers on the minor-arm crosswalk have priority. The SDC
-comes from the minor road or along the major road with a random movement. Draws from the generator
-given; never simulates.
+The minor road joins square or skewed (60-120 degrees to the major road, like the intersection's
+skew); the major road has 1-3 lanes per direction, the minor 1-2. Minor-road drivers stop at the stop
+line (full stop, `agents.STOP_SIGN_WAIT_S`) and then accept a gap in the major-road traffic (left
+turns cross both directions, right turns merge into one); a major-road left turn yields to oncoming
+traffic; walkers on the minor-arm crosswalk have priority. The SDC comes from the minor road (often
+standing at the stop sign when the log begins, `sdc_start.py`) or along the major road. Draws from
+the generator given; never simulates.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from alignadv.scenario.synth.families.intersection import SDC_LEAD_S, add_movements
-from alignadv.scenario.synth.families.junction import (
-    JunctionSpec,
-    add_arm_lanes,
-    add_crosswalk,
-    add_curbs,
-    add_lots,
-    add_parking,
-)
+from alignadv.scenario.synth.families.common import draw_lane_width, truck_factor
+from alignadv.scenario.synth.families.intersection import crossing_angle
+from alignadv.scenario.synth.families.junction import junction_spec, normal, unit
+from alignadv.scenario.synth.families.junction_furniture import add_crosswalk, add_curbs, add_lots, add_parking
+from alignadv.scenario.synth.families.junction_lanes import add_arm_lanes, add_movements
+from alignadv.scenario.synth.families.sdc_start import add_sdc_choices, draw_mode
 from alignadv.scenario.synth.network import Network
 
 MAJOR_BONUS: float = 2.0
 """Rank added to major-road movements: every major movement outranks every minor one."""
+SDC_ARM_SHARE: tuple[float, float, float] = (0.2, 0.2, 0.6)
+"""Where the SDC comes from: major arm east, major arm west, the minor road."""
+RATE: tuple[float, float] = (0.06, 0.22)
+"""Vehicles per second per lane entering each arm."""
+QUIET_RATE: tuple[float, float] = (0.03, 0.1)
+"""... when the SDC stands at the stop sign as the log begins."""
 
 
 def build(rng: np.random.Generator) -> Network:
-    """A T-junction: major arms east (0) and west (1), minor arm south (2) with a stop sign."""
-    lanes = int(rng.integers(1, 3))
-    spec = JunctionSpec(
-        arms=(0.0, np.pi, 1.5 * np.pi), lanes=lanes, width=float(rng.uniform(3.3, 3.7)),
-        limit=float(rng.uniform(11.0, 17.0)), arm_length=float(rng.uniform(150.0, 170.0)),
-        crosswalk=float(rng.uniform(3.0, 4.0)), parking=bool(rng.random() < 0.5), corner=float(rng.uniform(5.0, 10.0)),
+    """A T-junction: major arms east (0) and west (1), minor arm (2) south of it with a stop sign."""
+    major, minor = int(rng.choice([1, 2, 3], p=[0.4, 0.4, 0.2])), int(rng.choice([1, 2], p=[0.7, 0.3]))
+    minor_angle = np.pi + crossing_angle(rng)  # 90 degrees: due south
+    spec = junction_spec(
+        arms=(0.0, np.pi, minor_angle), lanes=(major, major, minor), width=draw_lane_width(rng),
+        limit=float(rng.uniform(9.0, 15.0)), arm_length=float(rng.uniform(120.0, 150.0)),
+        crosswalk=float(rng.uniform(3.0, 4.0)), parking=bool(rng.random() < 0.4), corner=float(rng.uniform(5.0, 12.0)),
     )  # fmt: skip
     net = Network(family="t_junction")
     arms = add_arm_lanes(net, spec)
-    rate = float(rng.uniform(0.06, 0.22))
-    by_arm = add_movements(
-        net, spec, arms, {}, {2}, {0: MAJOR_BONUS, 1: MAJOR_BONUS}, rate, float(rng.uniform(0.0, 0.08))
-    )
+    arm = int(rng.choice(3, p=np.asarray(SDC_ARM_SHARE)))
+    mode = draw_mode(rng, controlled=arm == 2)
+    # an SDC standing at the stop sign meets a quieter major road (else it rarely gets a gap in the log)
+    rate = float(rng.uniform(*(QUIET_RATE if mode != "approach" else RATE)))
+    trucks = float(rng.uniform(0.0, 0.08)) * truck_factor(spec.width)
+    by_arm = add_movements(net, spec, arms, {}, {2}, {0: MAJOR_BONUS, 1: MAJOR_BONUS}, rate, trucks)
     add_crosswalk(net, spec, 2, float(rng.uniform(0.0, 0.03)), signal=-1)
-    e, n = np.array([0.0, -1.0]), np.array([1.0, 0.0])
-    net.stop_signs.append(spec.r_stop * e + (spec.half + 1.0) * n)
+    net.stop_signs.append(spec.r_stop[2] * unit(minor_angle) + (spec.half(2) + 1.0) * normal(minor_angle))
     add_curbs(net, spec)
     if spec.parking:
         add_parking(net, rng, spec, float(rng.uniform(0.3, 0.9)))
     add_lots(net, rng, spec, int(rng.choice([0, 1, 2, 3], p=[0.3, 0.35, 0.25, 0.1])), float(rng.uniform(0.3, 0.9)))
-    lead = float(rng.uniform(10.0, 45.0)) + 0.8 * spec.limit * SDC_LEAD_S
-    for k, weight in ((2, 0.5), (0, 0.25), (1, 0.25)):
-        for r in by_arm[k]:
-            net.sdc_choices.append((r, max(5.0, net.routes[r].stop_u - lead), weight / len(by_arm[k])))
+    add_sdc_choices(net, rng, by_arm[arm], mode, spec.limit)
     net.metadata.update({
-        "lanes_per_direction": str(lanes), "speed_limit_mps": f"{spec.limit:.1f}", "control": "stop_sign",
-        "demand_veh_per_s_lane": f"{rate:.3f}",
+        "lanes_per_direction": f"{major}/{minor}", "speed_limit_mps": f"{spec.limit:.1f}", "control": "stop_sign",
+        "demand_veh_per_s_lane": f"{rate:.3f}", "crossing_angle_deg": f"{np.degrees(minor_angle - np.pi):.0f}",
+        "lane_width_m": f"{spec.width:.2f}",
     })  # fmt: skip
     return net

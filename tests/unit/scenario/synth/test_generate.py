@@ -83,7 +83,10 @@ def test_batch_size_and_workers_do_not_change_a_scenario() -> None:
 def test_family_schedule_is_proportional_and_validated() -> None:
     schedule = family_schedule(480, dict(SynthConfig().family_weights), 0)
     counts = {f: schedule.count(f) for f in set(schedule)}
-    assert counts == {"intersection": 144, "t_junction": 96, "straight": 96, "curved": 72, "merge": 72}
+    weights = dict(SynthConfig().family_weights)
+    assert set(counts) == set(weights) and sum(counts.values()) == 480
+    assert all(abs(counts[f] - 480 * w / sum(weights.values())) < 1 for f, w in weights.items())  # largest remainder
+    assert counts == {"intersection": 154, "t_junction": 110, "straight": 82, "curved": 86, "merge": 48}
     assert family_schedule(480, dict(SynthConfig().family_weights), 0) == schedule
     with pytest.raises(SynthesisError, match="unknown road families"):
         family_schedule(10, {"roundabout": 1.0}, 0)
