@@ -102,3 +102,10 @@ class RunDirError(AlignADVError):
     """A training run folder cannot be used as asked (it already holds a run and --resume was not given)."""
 
     exit_code = 13
+
+
+class GenerationError(AlignADVError, ValueError):
+    """The adversarial generator cannot work on its input (no adversary candidate, K out of range, unknown
+    mode or model file)."""
+
+    exit_code = 14

@@ -20,6 +20,7 @@ except ImportError:  # pragma: no cover - older typer on the real click
 
 from alignadv.cli import data as _data
 from alignadv.cli import expert as _expert
+from alignadv.cli import generator as _generator
 from alignadv.cli import render as _render
 from alignadv.cli import rl as _rl
 from alignadv.errors import AlignADVError
@@ -74,6 +75,7 @@ def _root(
 app.add_typer(_data.app, name="data")
 app.command("render")(_render.render)
 _expert.register(app)
+_generator.register(app)
 _rl.register(app)
 
 
@@ -85,7 +87,7 @@ def main() -> None:
     """Console-script entry point: run the app; every failure is one `error: ...` line on stderr.
 
     Exit codes: 0 success; `EXIT_PARTIAL` (20) a directory import that skipped some files; 2 a
-    usage error (unknown option, bad value); an `AlignADVError`'s own `exit_code` (3-13, see
+    usage error (unknown option, bad value); an `AlignADVError`'s own `exit_code` (3-14, see
     `alignadv.errors`); 1 an operating-system error (permission denied, disk full); 130 interrupted.
     Nothing prints a traceback: a failure that is none of these is a bug and keeps its traceback.
     """

@@ -20,9 +20,11 @@ epoch (solvable rate, expert crash rate, min TTC of the candidates) and keeps th
 from __future__ import annotations
 
 import copy
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -146,8 +148,12 @@ def heldout_stats(model: Forecaster, scenarios: Sequence[Scenario], k: int) -> d
 def finetune(
     reference: Forecaster, prefs: Preferences, heldout: Sequence[Scenario], *, epochs: int = 20, lr: float = 1e-5,
     beta: float = BETA, k: int = 32, seed: int = 0, log: Callable[[dict[str, Any]], None] = lambda r: None,
+    checkpoint: Path | str | None = None,
 ) -> tuple[Forecaster, list[dict[str, Any]]]:  # fmt: skip
-    """DPO against the frozen `reference`; (the best epoch's model by held-out solvable rate, per-epoch history)."""
+    """DPO against the frozen `reference`; (the best epoch's model by held-out solvable rate, per-epoch history).
+
+    checkpoint: a file written after every epoch (model, optimiser, history, best epoch); when it exists the
+    run continues from it, so a killed fine-tuning resumes where it stopped (same result as uninterrupted)."""
     torch.manual_seed(seed)
     policy = copy.deepcopy(reference)
     ref = copy.deepcopy(reference).eval()
@@ -155,10 +161,21 @@ def finetune(
         p.requires_grad_(False)
     opt = torch.optim.AdamW(policy.parameters(), lr=lr)
     rows = np.unique(prefs.owner)
-    start = heldout_stats(policy, heldout, k) if heldout else {}
-    history: list[dict[str, Any]] = [{"epoch": 0, **{f"heldout/{a}": b for a, b in start.items()}}]
-    best_state, best_score = copy.deepcopy(policy.state_dict()), start.get("solvable_rate", -1.0)
-    for epoch in range(1, epochs + 1):
+    ckpt = Path(checkpoint) if checkpoint is not None else None
+    history: list[dict[str, Any]]
+    if ckpt is not None and ckpt.exists():
+        doc = torch.load(ckpt, map_location="cpu", weights_only=False)
+        policy.load_state_dict(doc["model"])
+        opt.load_state_dict(doc["optimizer"])
+        history, best_state, best_score = doc["history"], doc["best_state"], doc["best_score"]
+        best_epoch = int(doc["best_epoch"])
+    else:
+        start = heldout_stats(policy, heldout, k) if heldout else {}
+        history = [{"epoch": 0, **{f"heldout/{a}": b for a, b in start.items()}}]
+        best_state, best_score = copy.deepcopy(policy.state_dict()), start.get("solvable_rate", -1.0)
+        best_epoch = 0
+        log(history[0])
+    for epoch in range(len(history), epochs + 1):
         policy.train()
         order = np.random.default_rng([seed, epoch]).permutation(rows)
         t0, total, margins = time.perf_counter(), 0.0, 0.0
@@ -181,7 +198,14 @@ def finetune(
             record.update({f"heldout/{a}": b for a, b in stats.items()})
             if stats["solvable_rate"] > best_score:
                 best_score, best_state = stats["solvable_rate"], copy.deepcopy(policy.state_dict())
+                best_epoch = epoch
+        record["best_epoch"] = best_epoch
         history.append(record)
+        if ckpt is not None:
+            tmp = ckpt.with_name(ckpt.name + ".tmp")
+            torch.save({"model": policy.state_dict(), "optimizer": opt.state_dict(), "history": history,
+                        "best_state": best_state, "best_score": best_score, "best_epoch": best_epoch}, tmp)  # fmt: skip
+            os.replace(tmp, ckpt)
         log(record)
     policy.load_state_dict(best_state)
     return policy.eval(), history

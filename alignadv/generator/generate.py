@@ -26,6 +26,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from alignadv.errors import GenerationError
 from alignadv.expert.evaluate import ExpertVerdicts, evaluate
 from alignadv.generator.config import FeatureConfig
 from alignadv.generator.features import adversary_of, concat, extract
@@ -38,10 +39,6 @@ Mode = Literal["replay", "vanilla", "solvable"]
 MODES: tuple[Mode, ...] = ("replay", "vanilla", "solvable")
 EGO_HALF = (4.515 / 2, 1.852 / 2)
 """Half (length, width) of the ego box the score checks against (MetaDrive's DefaultVehicle)."""
-
-
-class GenerationError(ValueError):
-    """A scenario cannot be perturbed (no adversary candidate with a full history) or a request is malformed."""
 
 
 @dataclass

@@ -75,6 +75,27 @@ def candidate_quality(scenarios: Sequence[Scenario], model: Forecaster, k: int =
     }
 
 
+PRIOR_COPIES = 5
+"""Trajectories in the ego prior (paper: the policy's last 5 in this base scenario, uniform weights)."""
+
+
+def policy_priors(policy: Any, scenarios: Sequence[Scenario], frames: int, observation: str = "cat"
+                  ) -> dict[str, NDArray[np.float64]]:  # fmt: skip
+    """{id: float64[5, F, 3]}: the policy's own deterministic rollout in each base scenario over the F frames
+    after `current_index` (CAT's attack of the policy's normal trajectory); a deterministic policy drives one
+    trajectory, so its 5 prior copies are identical (uniform weights make that the same as one)."""
+    from alignadv.rl.evaluate import rollout_traces
+
+    out: dict[str, NDArray[np.float64]] = {}
+    for s, trace in zip(scenarios, rollout_traces(policy, scenarios, observation=observation), strict=True):
+        c = s.current_index
+        one = np.full((frames, 3), np.nan)
+        seg = np.asarray(trace[c + 1 : c + 1 + frames], np.float64)
+        one[: len(seg)] = seg
+        out[s.id] = np.repeat(one[None], PRIOR_COPIES, axis=0)
+    return out
+
+
 def log_replay_crash(s: Scenario, variant: Any) -> bool:
     """Whether the SDC, replayed along its log, overlaps the variant's adversary at any future frame."""
     a = s.agents.ids.index(variant.adversary_id)

@@ -98,6 +98,27 @@ def evaluate_policy(
     return EvalReport(summary, rows, gifs, time.perf_counter() - started)
 
 
+def rollout_traces(
+    policy: ActionFn | PolicyBundle, scenarios: Sequence[Scenario], *, observation: str = "cat",
+    sim_config: SimConfig | None = None,
+) -> list[NDArray[np.float32]]:  # fmt: skip
+    """The ego's (x m, y m, heading rad) at every log frame of one deterministic episode per scenario
+    (float32[T, 3], NaN where not simulated), e.g. a policy's own trajectory as the generator's ego prior."""
+    act = bundle_policy(policy) if isinstance(policy, PolicyBundle) else policy
+    cfg = sim_config or SimConfig()
+    pool = ScenarioPool(scenarios, cfg, resolve_observation(observation))
+    if pool.observer is None:
+        raise ValueError("a rollout needs an observation preset")
+    if isinstance(policy, PolicyBundle):
+        policy.check_obs_dim(pool.obs_dim, f"the observation preset {observation!r}")
+    state = core.reset(pool.batch, cfg, rows=np.arange(len(pool.ids), dtype=np.int32), record_trace=True)
+    while not state.done.all():
+        action = np.asarray(act(pool.observer(pool.batch, state)), np.float32).reshape(len(pool.ids), 2)
+        state, _ = core.step(pool.batch, state, action, cfg)
+    assert state.trace is not None
+    return [state.trace[i, : s.num_frames].copy() for i, s in enumerate(pool.scenarios)]
+
+
 def _note_crashes(crashes: list[list[tuple[int, int]]], info: Any, state: Any, pool: ScenarioPool) -> None:
     """Append (frame, agent index in the scenario or -1) for every row that crashed this step."""
     for i in np.flatnonzero(info.crash):

@@ -68,3 +68,32 @@ def test_preferences_and_a_short_finetune() -> None:
     assert c["pairs"] == len(prefs.owner) == len(prefs.tau_w) == len(prefs.tau_l) <= 6
     tuned, history = finetune(model, prefs, scenes[:1], epochs=1, k=4)
     assert history[0]["epoch"] == 0 and "heldout/solvable_rate" in history[-1] and isinstance(tuned, Forecaster)
+
+
+def test_finetune_resumes_from_its_checkpoint(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A run stopped after one epoch and resumed to two ends where an uninterrupted two-epoch run ends; the
+    preference file round-trips exactly."""
+    from alignadv.generator.jobs import load_preferences, save_preferences
+
+    torch.manual_seed(0)
+    model = Forecaster(config=SMALL)
+    scenes = [make_scenario([AgentSpec(AgentType.VEHICLE, (14.0, 3.5), (10.0, 0.0))], scenario_id=f"c{i}",
+                            objects_of_interest=[1], sdc_speed=10.0 + 2 * i) for i in range(2)]  # fmt: skip
+    prefs = build_preferences(scenes, model, k=4, cap=3)
+    if not prefs.counts["pairs"]:  # fall back to a hand-made pair so the optimiser has work to do
+        prefs.tau_w, prefs.tau_l = prefs.features.future[:1], prefs.features.future[:1] + 2.0
+        prefs.owner = np.zeros(1, np.int64)
+    save_preferences(prefs, tmp_path / "p.npz")
+    back = load_preferences(tmp_path / "p.npz")
+    assert back.counts == prefs.counts and np.array_equal(back.tau_w, prefs.tau_w)
+    assert back.features.scenario == prefs.features.scenario and np.array_equal(
+        back.features.lanes, prefs.features.lanes
+    )
+    _, whole = finetune(model, back, [], epochs=2, k=4, lr=1e-3, checkpoint=tmp_path / "a.pt")
+    finetune(model, back, [], epochs=1, k=4, lr=1e-3, checkpoint=tmp_path / "b.pt")
+    _, resumed = finetune(model, back, [], epochs=2, k=4, lr=1e-3, checkpoint=tmp_path / "b.pt")
+    assert [r["epoch"] for r in resumed] == [0, 1, 2]
+    assert [r.get("loss") for r in resumed] == [r.get("loss") for r in whole]
+    a = torch.load(tmp_path / "a.pt", weights_only=False)["model"]
+    b = torch.load(tmp_path / "b.pt", weights_only=False)["model"]
+    assert all(torch.equal(a[n], b[n]) for n in a)

@@ -1,0 +1,108 @@
+"""`alignadv generate` and `alignadv generator ...`: the generation record, pictures, export, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from PIL import Image
+
+from alignadv import cli
+from alignadv.errors import DatasetError, GenerationError, RunDirError
+from alignadv.generator.config import ModelConfig
+from alignadv.generator.model import Forecaster
+from alignadv.generator.train import save_model
+from alignadv.scenario.codec import encode_scenario
+from alignadv.scenario.dataset import write_dataset
+from alignadv.scenario.scenarionet import read_scenarionet_file
+from alignadv.scenario.types import AgentType
+from tests.unit.scenario.builders import AgentSpec, make_scenario
+
+
+def _main(monkeypatch: pytest.MonkeyPatch, *args: str) -> int:
+    monkeypatch.setattr(sys, "argv", ["alignadv", *args])
+    try:
+        cli.main()
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
+@pytest.fixture
+def model_file(tmp_path: Path) -> Path:
+    torch.manual_seed(0)
+    model = Forecaster(config=ModelConfig(d_model=32, heads=2, encoder_layers=1, decoder_layers=1, raw_modes=8, k=4))
+    path = tmp_path / "tiny.pt"
+    save_model(model, path)
+    return path
+
+
+@pytest.fixture
+def dataset(tmp_path: Path) -> Path:
+    scenes = [make_scenario([AgentSpec(AgentType.VEHICLE, (20.0 + 5 * i, 3.5), (8.0, 0.0))],
+                            scenario_id=f"s{i}", objects_of_interest=[1]) for i in range(2)]  # fmt: skip
+    write_dataset(tmp_path / "ds", [*scenes, make_scenario([], scenario_id="empty")], name="tiny")
+    return tmp_path / "ds"
+
+
+def test_generate_vanilla_writes_record_pictures_and_export(monkeypatch, capsys, tmp_path, model_file, dataset) -> None:  # type: ignore[no-untyped-def]
+    out, export = tmp_path / "out", tmp_path / "export"
+    code = _main(monkeypatch, "generate", str(dataset), "--mode", "vanilla", "--model", str(model_file), "--k", "4",
+                 "--out", str(out), "--export-scenarionet", str(export), "--json")  # fmt: skip
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["scenarios"] == 3 and doc["skipped_no_adversary"] == 1 and len(doc["rows"]) == 2
+    assert json.loads((out / "generation.json").read_text()) == doc
+    for row in doc["rows"]:
+        assert Image.open(row["png"]).format == "PNG" and row["reason"] in {"collision", "nearest"}
+    exported = [read_scenarionet_file(p) for p in doc["exported"]]
+    chosen = {r["variant_id"] for r in doc["rows"] if not r["kept_base"]}
+    assert {s.id for s in exported} == chosen and len(exported) == 2
+
+
+def test_generate_gif_of_one_scenario(monkeypatch, capsys, tmp_path, model_file, dataset) -> None:  # type: ignore[no-untyped-def]
+    code = _main(monkeypatch, "generate", str(dataset), "--id", "s1", "--mode", "vanilla", "--model", str(model_file),
+                 "--k", "4", "--gif", "--out", str(tmp_path / "o"), "--json")  # fmt: skip
+    assert code == 0
+    (row,) = json.loads(capsys.readouterr().out)["rows"]
+    assert Image.open(row["gif"]).n_frames > 10
+
+
+@pytest.mark.parametrize(
+    ("extra", "code", "message"),
+    [
+        (["--mode", "attack"], GenerationError.exit_code, "unknown mode 'attack'"),
+        (["--k", "99"], GenerationError.exit_code, "K = 99 is out of range"),
+        (["--id", "empty"], GenerationError.exit_code, "empty: no adversary candidate"),
+        (["--id", "nope"], DatasetError.exit_code, "no scenario with id 'nope'"),
+    ],
+)
+def test_generate_bad_input_is_one_line(monkeypatch, capsys, model_file, dataset, extra, code, message) -> None:  # type: ignore[no-untyped-def]
+    assert _main(monkeypatch, "generate", str(dataset), "--model", str(model_file), *extra) == code
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and message in err and err.count("\n") == 1
+
+
+def test_generate_missing_model_and_file(monkeypatch, capsys, tmp_path, dataset) -> None:  # type: ignore[no-untyped-def]
+    assert (
+        _main(monkeypatch, "generate", str(dataset), "--model", str(tmp_path / "none.pt")) == GenerationError.exit_code
+    )
+    assert "none.pt: no such model file" in capsys.readouterr().err
+    pb = tmp_path / "x.pb"
+    pb.write_bytes(encode_scenario(make_scenario(scenario_id="x")))
+    assert _main(monkeypatch, "generate", str(tmp_path / "missing.pb")) == DatasetError.exit_code
+
+
+def test_generator_jobs_refuse_a_used_run_dir_and_bad_sets(monkeypatch, capsys, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "checkpoint.pt").write_bytes(b"")
+    assert _main(monkeypatch, "generator", "pretrain", "--run-dir", str(run), "--no-track") == RunDirError.exit_code
+    assert "pass --resume" in capsys.readouterr().err
+    assert _main(monkeypatch, "generator", "evaluate", "--sets", "train,valid") == 2
+    assert "unknown set(s) valid" in capsys.readouterr().err
+    missing = str(tmp_path / "none.pt")
+    assert _main(monkeypatch, "generator", "finetune", "--reference", missing) == GenerationError.exit_code
