@@ -60,7 +60,7 @@ def validation_scenarios(n: int, workers: int = 2) -> list[Scenario]:
 
 def base_split(split: str) -> list[Scenario]:
     """The `split` ("train" / "test") of the default synthesised set (480 scenarios, seed 0)."""
-    from alignadv.rl.env_adapter import synth_split
+    from alignadv.scenario.synth.default_set import synth_split
 
     return synth_split(480, 0, split)
 

@@ -28,7 +28,6 @@ from dataclasses import asdict, dataclass
 from functools import lru_cache
 from typing import Any
 
-from alignadv.scenario.types import Scenario
 from alignadv.sim.env_pool import ScenarioSet
 from alignadv.sim.envs import AlignADVVectorEnv
 from alignadv.sim.sampler import ScenarioSampler
@@ -80,36 +79,9 @@ def _load_scenarios(dataset_dir: str | None, split: str | None, synth_n: int, sy
         from alignadv.sim.env_pool import dataset_folder
 
         return ScenarioSet(load_dataset(dataset_folder(dataset_dir), split=split))
+    from alignadv.scenario.synth.default_set import synth_split
+
     return ScenarioSet(synth_split(synth_n, synth_seed, split))
-
-
-def synth_split_ids(n: int, seed: int) -> dict[str, list[str]]:
-    """{"train": ids, "test": ids} exactly as `alignadv data synth --n n --seed seed` splits them."""
-    from alignadv.scenario.synth.config import SynthConfig
-    from alignadv.scenario.synth.generate import family_schedule, scenario_id
-    from alignadv.scenario.synth.splits import split_sizes, stratified_split
-
-    schedule = family_schedule(n, dict(SynthConfig(n=n, seed=seed).family_weights), seed)
-    ids = [scenario_id(seed, i, f) for i, f in enumerate(schedule)]
-    return stratified_split(ids, schedule, split_sizes(n)[1], seed)
-
-
-def synth_split(n: int, seed: int, split: str | None) -> list[Scenario]:
-    """The scenarios of one split of `synthesize(n, seed)` (only those are synthesised), in index order."""
-    from alignadv.scenario.synth.config import SynthConfig
-    from alignadv.scenario.synth.generate import family_schedule, synthesize_indices
-
-    cfg = SynthConfig(n=n, seed=seed)
-    schedule = family_schedule(n, dict(cfg.family_weights), seed)
-    wanted = set(synth_split_ids(n, seed)[split]) if split is not None else None
-    tasks = [(i, f) for i, f in enumerate(schedule) if wanted is None or _sid(seed, i, f) in wanted]
-    return [x.scenario for x in sorted(synthesize_indices(tasks, cfg), key=lambda x: x.scenario.id)]
-
-
-def _sid(seed: int, index: int, family: str) -> str:
-    from alignadv.scenario.synth.generate import scenario_id
-
-    return scenario_id(seed, index, family)
 
 
 def _resolve_sampler(hook: SamplerHook, worker_index: int) -> ScenarioSampler | str | None:

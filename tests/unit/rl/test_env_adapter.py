@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from alignadv.rl.env_adapter import EnvSpec, configure_env, make_env, synth_split, synth_split_ids
+from alignadv.rl.env_adapter import EnvSpec, configure_env, make_env
+from alignadv.scenario.synth.default_set import synth_split, synth_split_ids
 from alignadv.scenario.synth.splits import split_sizes
 from alignadv.sim.envs import AlignADVVectorEnv
 from alignadv.sim.sampler import FixedSampler, UniformSampler
