@@ -2,7 +2,9 @@
 
 `wta_loss`: for each sample the mode whose mean is nearest to the logged future (ADE over its valid steps)
 is the winner; the loss is its Laplace negative log-likelihood per valid coordinate plus
-`classification_weight` × the cross-entropy of the mode logits against the winner. Only the winner's
+`classification_weight` × the cross-entropy of the mode logits against the winner. With intention points
+(`model.anchors_from`) the winner is the mode whose point is nearest to the logged end point instead (a
+static assignment: nearest-trajectory winners let one mode win every sample and the rest never train). Only the winner's
 trajectory is pulled towards the data, so the modes spread over the futures instead of averaging them.
 """
 
@@ -22,6 +24,13 @@ def winner(mu: torch.Tensor, future: torch.Tensor, valid: torch.Tensor) -> torch
     return ade.argmin(dim=1)
 
 
+def nearest_anchor(anchors: torch.Tensor, future: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """int64[B]: the intention point [M, 2] nearest to each future's last valid point (MTR's assignment)."""
+    last = (valid.shape[1] - 1 - torch.argmax(valid.flip(1).to(torch.int64), dim=1)).clamp(min=0)
+    end = future[torch.arange(len(future), device=future.device), last]
+    return torch.cdist(end, anchors).argmin(dim=1)
+
+
 def wta_loss(
     mu: torch.Tensor,
     scale: torch.Tensor,
@@ -29,9 +38,11 @@ def wta_loss(
     future: torch.Tensor,
     valid: torch.Tensor,
     classification_weight: float = 1.0,
+    anchors: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
-    """(loss, {"nll", "ce", "ade_winner"}) of one batch (module docstring)."""
-    best = winner(mu.detach(), future, valid)
+    """(loss, {"nll", "ce", "ade_winner"}) of one batch (module docstring); with `anchors` [M, 2] the winner is
+    the mode of the nearest intention point, else the mode nearest to the future."""
+    best = nearest_anchor(anchors, future, valid) if anchors is not None else winner(mu.detach(), future, valid)
     rows = torch.arange(len(best), device=mu.device)
     lp = laplace_log_density(future, mu[rows, best][:, None], scale[rows, best][:, None], valid)[:, 0]
     coords = (2.0 * valid.sum(-1)).clamp(min=1.0)

@@ -5,21 +5,27 @@ per-point MLP, max-pooled over the points (PointNet / VectorNet polyline encodin
 embedding; `encoder_layers` of self-attention mix the tokens (padding masked). Decoder: `raw_modes` learned
 mode queries (plus the agent's token) cross-attend to the scene for `decoder_layers` layers; each query
 emits a trajectory μ ∈ R^{F×2} (metres, agent frame), per-step Laplace scales b ∈ R^{F×2} and a mode logit.
+Intention points (MTR): each mode m owns a fixed end point a_m (k-means of the training futures' end points,
+`anchors_from`); its query carries an embedding of a_m and its trajectory is a learned residual on the ramp
+t/F · a_m, so the modes cover the plausible goals from the start.
 
 The density is a mixture of independent per-step Laplace distributions:
 
     p(τ | φ) = Σ_m π_m Π_t Π_d  exp(−|τ_td − μ_mtd| / b_mtd) / (2 b_mtd),   π = softmax(logits),
 
 so `log_prob(τ | φ)` is exact and differentiable (what DPO needs). Training (`losses.wta_loss`) is winner-
-takes-all: the Laplace NLL of the mode nearest to the logged future plus the cross-entropy that teaches π
-which mode wins, so modes specialise instead of collapsing onto the mean. torch only.
+takes-all: the Laplace NLL of the winning mode plus the cross-entropy that teaches π which mode wins; with
+intention points the winner is the mode whose a_m is nearest to the logged end point (MTR's static
+assignment; assigning by the nearest predicted trajectory collapsed onto one mode that won every sample). torch only.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
+from numpy.typing import NDArray
 from torch import nn
 
 from alignadv.generator.config import FeatureConfig, ModelConfig
@@ -62,6 +68,9 @@ class Forecaster(nn.Module):
         layer = nn.TransformerEncoderLayer(d, self.cfg.heads, 2 * d, self.cfg.dropout, batch_first=True)
         self.encoder = nn.TransformerEncoder(layer, self.cfg.encoder_layers, enable_nested_tensor=False)
         self.queries = nn.Parameter(torch.randn(self.cfg.raw_modes, d) * 0.1)
+        self.anchors: torch.Tensor
+        self.register_buffer("anchors", torch.zeros(self.cfg.raw_modes, 2))  # intention points, m (set_anchors)
+        self.anchor_embed = _mlp(2, d, d)
         dec = nn.TransformerDecoderLayer(d, self.cfg.heads, 2 * d, self.cfg.dropout, batch_first=True)
         self.decoder = nn.TransformerDecoder(dec, self.cfg.decoder_layers)
         self.traj = _mlp(d, 2 * d, 4 * f)
@@ -79,13 +88,36 @@ class Forecaster(nn.Module):
             [torch.zeros(b, 1, dtype=torch.bool, device=tokens.device), ~x["neighbour_mask"], ~x["lane_mask"]], 1
         )
         scene = self.encoder(tokens, src_key_padding_mask=pad)
-        q = self.queries[None].expand(b, -1, -1) + scene[:, :1]
+        anchors = self.anchors
+        q = self.queries[None].expand(b, -1, -1) + self.anchor_embed(anchors / self.fcfg.scale)[None] + scene[:, :1]
         h = self.decoder(q, scene, memory_key_padding_mask=pad)
         out = self.traj(h).view(b, self.cfg.raw_modes, self.fcfg.future, 4)
+        ramp = torch.arange(1, self.fcfg.future + 1, device=out.device, dtype=out.dtype) / self.fcfg.future
         mu = torch.cumsum(out[..., :2], dim=2) * (self.fcfg.scale / self.fcfg.future)  # steps -> positions, m
+        mu = mu + anchors[None, :, None, :] * ramp[None, None, :, None]  # each mode heads for its intention point
         scale = self.cfg.min_scale + nn.functional.softplus(out[..., 2:]) * (1.0 + torch.arange(
             1, self.fcfg.future + 1, device=out.device, dtype=out.dtype)[None, None, :, None] / 10.0)  # fmt: skip
         return mu, scale, self.logit(h).squeeze(-1)
+
+    def set_anchors(self, goals: torch.Tensor) -> None:
+        """Fix the modes' intention points (MTR): [M, 2] end points, m, agent frame (`anchors_from`)."""
+        self.anchors.copy_(torch.as_tensor(goals, dtype=self.anchors.dtype).reshape(self.cfg.raw_modes, 2))
+
+    @property
+    def anchored(self) -> bool:
+        """Whether intention points are set (then training assigns each sample to its nearest one)."""
+        return bool(torch.any(self.anchors != 0))
+
+
+def anchors_from(ends: NDArray[np.floating], m: int, seed: int = 0) -> NDArray[np.float64]:
+    """[m, 2] intention points: k-means (k-means++ seeding) of the training futures' end points [N, 2], m."""
+    from scipy.cluster.vq import kmeans2
+
+    pts = np.asarray(ends, np.float64).reshape(-1, 2)
+    if len(pts) < m:
+        raise ValueError(f"{len(pts)} end points cannot seed {m} intention points")
+    centres, _ = kmeans2(pts, m, minit="++", seed=np.random.default_rng(seed), iter=30)
+    return np.asarray(centres, np.float64)
 
 
 def as_tensors(f: Features, device: str | torch.device = "cpu") -> dict[str, torch.Tensor]:

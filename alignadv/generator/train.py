@@ -26,7 +26,7 @@ from alignadv.generator.features import Features
 from alignadv.generator.forecast import forecast
 from alignadv.generator.losses import wta_loss
 from alignadv.generator.metrics import summary
-from alignadv.generator.model import Forecaster, as_tensors
+from alignadv.generator.model import Forecaster, anchors_from, as_tensors
 
 CHECKPOINT, BEST = "checkpoint.pt", "best.pt"
 
@@ -90,6 +90,8 @@ def pretrain(
         model.load_state_dict(doc["model"])
         opt.load_state_dict(doc["optimizer"])
         history, start = doc["history"], doc["epoch"]
+    else:
+        model.set_anchors(torch.as_tensor(anchors_from(train.future[:, -1], model.cfg.raw_modes, tc.seed)))
     fut, val_mask = torch.as_tensor(train.future), torch.as_tensor(train.future_valid)
     for epoch in range(start, tc.epochs):
         lr = tc.lr * (0.5 if epoch >= 0.6 * tc.epochs else 1.0) * (0.5 if epoch >= 0.85 * tc.epochs else 1.0)
@@ -101,7 +103,9 @@ def pretrain(
         for lo in range(0, train.size, tc.batch_size):
             idx = order[lo : lo + tc.batch_size]
             mu, scale, logits = model(as_tensors(train.take(idx)))
-            loss, stats = wta_loss(mu, scale, logits, fut[idx], val_mask[idx], tc.classification_weight)
+            loss, stats = wta_loss(
+                mu, scale, logits, fut[idx], val_mask[idx], tc.classification_weight, anchors=model.anchors
+            )
             opt.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), tc.grad_clip)

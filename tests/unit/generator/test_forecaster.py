@@ -100,3 +100,32 @@ def test_pretraining_learns_and_resumes(tmp_path) -> None:  # type: ignore[no-un
     mu, scale, _ = model(as_tensors(f.take([0, 1])))
     assert mu.shape == (2, SMALL.raw_modes, CFG.future, 2) and torch.all(scale > 0)
     assert isinstance(model, Forecaster)
+    assert model.anchored and torch.equal(model.anchors, torch.load(tmp_path / CHECKPOINT, weights_only=False)[
+        "model"]["anchors"])  # the intention points survive the resume and the model file  # fmt: skip
+
+
+def test_intention_points_assign_winners_and_spread_the_modes() -> None:
+    """k-means intention points cover distinct goals; the winner is the mode of the nearest point; an untrained
+    model's modes already end near their own points (so no mode can win everything)."""
+    from alignadv.generator.losses import nearest_anchor
+    from alignadv.generator.model import anchors_from
+
+    rng = np.random.default_rng(0)
+    goals = np.array([[0.0, 0.0], [40.0, 0.0], [20.0, 20.0], [20.0, -20.0]])
+    ends = np.concatenate([g + rng.normal(0, 0.5, (50, 2)) for g in goals])
+    a = anchors_from(ends, 4)
+    assert sorted(np.round(a).tolist()) == sorted(goals.tolist())
+    future = torch.zeros(2, 5, 2)
+    future[0, -1] = torch.tensor([39.0, 1.0])
+    future[1, 2] = torch.tensor([19.0, 19.0])
+    valid = torch.tensor([[True] * 5, [True, True, True, False, False]])  # the second ends at step 2
+    best = nearest_anchor(torch.as_tensor(a, dtype=torch.float32), future, valid)
+    assert [a[int(i)].round().tolist() for i in best] == [[40.0, 0.0], [20.0, 20.0]]
+    torch.manual_seed(0)
+    model = Forecaster(CFG, ModelConfig(d_model=32, heads=2, encoder_layers=1, decoder_layers=1, raw_modes=4, k=4))
+    assert not model.anchored
+    model.set_anchors(torch.as_tensor(a))
+    s = make_scenario([AgentSpec(AgentType.VEHICLE, (20.0, 3.5), (8.0, 0.0))])
+    mu, _, _ = model(as_tensors(extract(s, candidates(s, CFG, need_future=False), CFG)))
+    spread = torch.cdist(mu[0, :, -1], mu[0, :, -1])
+    assert float(spread[~torch.eye(4, dtype=torch.bool)].min()) > 10.0  # four distinct goals, not one collapsed mode
