@@ -113,3 +113,18 @@ def test_compare_errors_are_one_line(
     assert err.startswith("error: ") and "no manifest.json" in err and "\n" not in err
     assert _main(monkeypatch, "data", "compare", str(synth_dir), str(synth_dir), "--out", str(tmp_path)) == 6
     assert "no scenario with source 'waymo'" in capsys.readouterr().err
+
+
+def test_map_stats_writes_the_report_and_grades_a_set_against_itself(
+    synth_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "maps"
+    assert _main(monkeypatch, "data", "map-stats", str(synth_dir), str(synth_dir), "--out", str(out), "--json") == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert {Path(p).name for p in doc["files"].values()} == {"map_stats.json", "map_stats.md", "map_stats.png"}
+    assert json.loads((out / "map_stats.json").read_text())["statistics"] == doc["statistics"]
+    rows = doc["statistics"]
+    assert rows["lane_count"]["w1_trimmed"] == 0.0 and rows["route_turn_30m"]["grade"] == "close"  # identical sets
+    assert doc["scenarios"]["synthetic"] == doc["scenarios"]["real"] == len(doc["real_per_scenario"])
+    assert _main(monkeypatch, "data", "map-stats", str(synth_dir), str(tmp_path / "nope")) == 6
+    assert "no manifest.json" in capsys.readouterr().err
