@@ -229,6 +229,35 @@ def evaluate_command(
     err_console.print((Path(target) / "table2.md").read_text(), highlight=False, markup=False)
 
 
+@app.command("gallery")
+def gallery_command(
+    pretrained: Annotated[Path, typer.Option("--pretrained", help="The pretrained model.")] = PRETRAINED,
+    finetuned: Annotated[Path, typer.Option("--finetuned", help="The fine-tuned model.")] = FINETUNED,
+    split: Annotated[str, typer.Option("--split", help="Split of the default set: train or test.")] = "test",
+    n: Annotated[int, typer.Option("--n", min=1, help="Cases to draw.")] = 4,
+    out: Annotated[Path | None, typer.Option("--out", help="Folder (default runs/generator/gallery).")] = None,
+    publish: Annotated[bool, typer.Option("--publish", help="Write to results/generation/gallery/ instead.")] = False,
+    json_output: JsonFlag = False,
+) -> None:
+    """Before / after pictures: the pretrained model's unsolvable vanilla choice next to the fine-tuned choice."""
+    from alignadv.generator.jobs import run_gallery
+
+    if split not in {"train", "test"}:
+        raise typer.BadParameter(f"unknown split '{split}': use train or test", param_hint="--split")
+    for path in (pretrained, finetuned):
+        if not path.is_file():
+            raise GenerationError(f"{path}: no such model file")
+    target = RESULTS / "gallery" if publish else (out or _runs("generator", "gallery"))
+    cases = run_gallery(pretrained, finetuned, target, split=split, n=n)
+    if json_output:
+        print_json({"out": str(target), "cases": cases})
+        return
+    for case in cases:
+        err_console.print(f"{case['base_id']}: {target / case['png']}", highlight=False)
+    if not cases:
+        err_console.print(f"no case on the {split} split: every vanilla choice is solvable", highlight=False)
+
+
 def _load(path: Path, scenario_id: str | None, split: str | None) -> list[Any]:
     from alignadv.cli.expert import load_scenarios
 

@@ -218,6 +218,54 @@ def run_evaluate(
     return doc
 
 
+def run_gallery(
+    pretrained: Path | str, finetuned: Path | str, out_dir: Path | str, *, split: str = "test", n: int = 4, k: int = 32
+) -> list[dict[str, Any]]:  # fmt: skip
+    """Before / after cases (the paper's figure): base scenarios of `split` in which the pretrained model's
+    vanilla choice (CAT's argmax over all K) is unsolvable, next to the fine-tuned model's solvable choice.
+    One side-by-side PNG per case (`<id>.png`) plus cases.json; at most `n` cases, in id order."""
+    from PIL import Image
+
+    from alignadv.generator.features import adversary_of
+    from alignadv.generator.generate import generate, logged_prior
+    from alignadv.generator.render import render_generation
+    from alignadv.generator.selection import select
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    pre, fine = load_model(pretrained), load_model(finetuned)
+    scenes = [s for s in base_split(split) if adversary_of(s, pre.fcfg) is not None]
+    judged = generate(scenes, pre, "solvable", k=k)  # the pretrained candidates with their verdicts
+    cases = []
+    for s, g in zip(scenes, judged, strict=True):
+        if g.choice is None or g.verdicts is None or g.probs is None:
+            continue
+        vanilla = select(g.probs, g.choice.p_collision, g.choice.nearest[:, None], np.ones(k, bool))
+        if vanilla.index < 0 or bool(g.verdicts.solvable[vanilla.index]):
+            continue
+        (after,) = generate([s], fine, "solvable", k=k)
+        if after.variant is None:
+            continue
+        before = replace(g, mode="vanilla", choice=vanilla, variant=g.candidates[vanilla.index])
+        prior = logged_prior(s, pre.fcfg.future)
+        left, _ = render_generation(s, before, prior, out / f".{s.id}.before.png")
+        right, _ = render_generation(s, after, prior, out / f".{s.id}.after.png")
+        a, b = Image.open(left).convert("RGB"), Image.open(right).convert("RGB")
+        both = Image.new("RGB", (a.width + b.width, max(a.height, b.height)), "white")
+        both.paste(a, (0, 0))
+        both.paste(b, (a.width, 0))
+        both.save(out / f"{s.id}.png")
+        left.unlink()
+        right.unlink()
+        cases.append({"base_id": s.id, "png": f"{s.id}.png", "before": {"chosen": vanilla.index, "solvable": False,
+                      "reason": vanilla.reason}, "after": {"chosen": after.choice.index if after.choice else -1,
+                      "reason": after.choice.reason if after.choice else "", "solvable": True}})  # fmt: skip
+        if len(cases) >= n:
+            break
+    _write_json(out / "cases.json", cases)
+    return cases
+
+
 def table2_markdown(doc: Mapping[str, Any]) -> str:
     """The Table-2 rows as a markdown table (one row per model and set)."""
     head = ("| model / set | scenarios | candidates | unsolvable | solvable rate | expert crash | mean min TTC (s) "
@@ -329,6 +377,6 @@ def torch_threads(n: int | None) -> None:
 
 __all__ = [
     "BEST", "FINETUNED", "VAL_SEED_BASE", "base_split", "load_preferences", "model_info", "plot_dpo", "plot_min_ttc",
-    "plot_pretraining", "publish_model", "real_scenarios", "run_evaluate", "run_finetune", "run_pretrain",
-    "save_preferences", "table2_markdown", "tiny_config", "torch_threads", "validation_scenarios",
+    "plot_pretraining", "publish_model", "real_scenarios", "run_evaluate", "run_finetune", "run_gallery",
+    "run_pretrain", "save_preferences", "table2_markdown", "tiny_config", "torch_threads", "validation_scenarios",
 ]  # fmt: skip

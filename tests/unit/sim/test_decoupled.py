@@ -23,7 +23,7 @@ from alignadv.sim.state import SimState
 
 @pytest.fixture(scope="module")
 def setup() -> tuple[ScenarioBatch, ExpertContext]:
-    scenarios = synthesize(10, seed=3)
+    scenarios = synthesize(10, seed=6)  # synth-2: 4 of these 60 pairs end in a rule-expert crash
     cands = [perturbed_candidates(s, 6, seed=1) for s in scenarios]
     batch = candidate_batch(scenarios, cands)
     return batch, ExpertContext.build(batch, scenarios, ExpertConfig(), np.repeat(np.arange(10), 6))
