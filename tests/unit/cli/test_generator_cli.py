@@ -106,3 +106,12 @@ def test_generator_jobs_refuse_a_used_run_dir_and_bad_sets(monkeypatch, capsys, 
     assert "unknown set(s) valid" in capsys.readouterr().err
     missing = str(tmp_path / "none.pt")
     assert _main(monkeypatch, "generator", "finetune", "--reference", missing) == GenerationError.exit_code
+
+
+def test_gallery_refuses_bad_input(monkeypatch, capsys, tmp_path, model_file) -> None:  # type: ignore[no-untyped-def]
+    assert _main(monkeypatch, "generator", "gallery", "--split", "valid") == 2
+    assert "unknown split 'valid'" in capsys.readouterr().err
+    code = _main(monkeypatch, "generator", "gallery", "--pretrained", str(model_file), "--finetuned",
+                 str(tmp_path / "none.pt"), "--out", str(tmp_path / "g"))  # fmt: skip
+    assert code == GenerationError.exit_code and "none.pt: no such model file" in capsys.readouterr().err
+    assert not (tmp_path / "g").exists()  # nothing written before the inputs are checked

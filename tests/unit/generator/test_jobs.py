@@ -39,3 +39,28 @@ def test_publish_copies_only_existing_files(tmp_path: Path) -> None:
 
 def test_validation_seeds_are_disjoint_from_the_other_data() -> None:
     assert VAL_SEED_BASE > EXTRA_SEED_BASE + 20 and EXTRA_SEED_BASE > 0  # base set: seed 0; extra: 1000 + k (k < 20)
+
+
+def test_gallery_without_a_case_writes_an_empty_record(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Bases where an untrained model's vanilla choice is solvable (or nothing is chosen) give no case: the gallery
+    writes an empty cases.json and no picture (cases themselves: results/generation/gallery, made by the CLI)."""
+    import json
+
+    import torch
+
+    from alignadv.generator import jobs
+    from alignadv.generator.config import ModelConfig
+    from alignadv.generator.model import Forecaster
+    from alignadv.generator.train import save_model
+    from alignadv.scenario.types import AgentType
+    from tests.unit.scenario.builders import AgentSpec, make_scenario
+
+    scenes = [make_scenario([AgentSpec(AgentType.VEHICLE, (14.0 + i, 3.5), (10.0, 0.0))], scenario_id=f"c{i}",
+                            objects_of_interest=[1], sdc_speed=10.0 + 2 * i) for i in range(3)]  # fmt: skip
+    monkeypatch.setattr(jobs, "base_split", lambda split: scenes)
+    torch.manual_seed(0)
+    model = Forecaster(config=ModelConfig(d_model=32, heads=2, encoder_layers=1, decoder_layers=1, raw_modes=8, k=4))
+    save_model(model, tmp_path / "m.pt")
+    assert jobs.run_gallery(tmp_path / "m.pt", tmp_path / "m.pt", tmp_path / "g", k=4) == []
+    assert json.loads((tmp_path / "g" / "cases.json").read_text()) == []
+    assert [p.name for p in (tmp_path / "g").iterdir()] == ["cases.json"]
