@@ -110,8 +110,9 @@ def run_pretrain(
     def training() -> Features:
         return pretraining_features(base_split("train"), extra_scenarios(extra, workers), fcfg)
 
-    train = _feature_cache(run, "train", training)
-    valf = _feature_cache(run, "val", lambda: pretraining_features(validation_scenarios(val, workers), [], fcfg))
+    # caches are named by what they hold, so a resume with other data sizes builds new samples, never stale ones
+    train = _feature_cache(run, f"train_extra{extra}", training)
+    valf = _feature_cache(run, f"val{val}", lambda: pretraining_features(validation_scenarios(val, workers), [], fcfg))
     result = pretrain(train, valf, run, features=fcfg, config=model_config, train_config=train_config,
                       resume=resume, log=log)  # fmt: skip
     model = load_model(run / BEST)
