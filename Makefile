@@ -50,7 +50,7 @@ proto: $(STAMP)  ## regenerate alignadv/pb/alignadv_pb2.py from proto/alignadv.p
 bench: $(STAMP)  ## benchmarks; JSON results under benchmarks/results/
 	$(PY) -m benchmarks.run
 
-demo: $(STAMP)  ## import the real scenarios, summarise and render them to runs/demo/
+demo: $(STAMP)  ## import the real scenarios, summarise and render them, perturb 3 with the generator (runs/demo/)
 	$(PY) -m alignadv.demo
 
 mlflow-ui: $(STAMP)  ## MLflow UI on the runs' tracking store (runs/mlruns) at http://127.0.0.1:5000 (MLFLOW_PORT=...)

@@ -2,8 +2,11 @@
 
 Today (foundation stage) it imports the real ScenarioNet scenarios (or, when that folder is absent,
 says so and synthesises a small default set instead), writes them as a dataset, prints the summary
-table and renders every scenario to PNG (and a few to GIF) under `runs/demo/`. Later stages extend
-it with the services and a closed-loop training job. Run: `python -m alignadv.demo [--gifs N]`.
+table and renders every scenario to PNG (and a few to GIF) under `runs/demo/`, then lets the recorded
+fine-tuned adversarial generator (`results/generation/finetuned/`) perturb the first `--generate`
+scenarios that have an adversary candidate: K = 32 candidates judged by the experts, CAT's choice, one PNG
+each under `runs/demo/generate/`. Later stages extend it with the services and a closed-loop training job.
+Run: `python -m alignadv.demo [--gifs N] [--generate N]`.
 """
 
 from __future__ import annotations
@@ -42,7 +45,34 @@ def _load_scenarios(synth_n: int) -> tuple[list[Scenario], str]:
     return list(synthesize(synth_n, seed=0)), f"{synth_n} synthesised scenarios (seed 0)"
 
 
-def run(out_dir: Path, gifs: int, synth_n: int) -> dict[str, object]:
+GENERATOR = Path(__file__).resolve().parents[1] / "results" / "generation" / "finetuned" / "finetuned.pt"
+"""The recorded fine-tuned generator (committed; `alignadv generator finetune --publish` re-records it)."""
+
+
+def _generate(scenarios: list[Scenario], out_dir: Path, n: int) -> list[dict[str, object]]:
+    """Solvable variants of the first n scenarios with an adversary candidate, one PNG each."""
+    if n <= 0:
+        return []
+    if not GENERATOR.is_file():
+        console.print(f"[yellow]No recorded generator at {GENERATOR}[/]: the generation step is skipped.")
+        return []
+    from alignadv.generator.features import adversary_of
+    from alignadv.generator.generate import generate, logged_prior
+    from alignadv.generator.render import render_generation
+    from alignadv.generator.train import load_model
+
+    model = load_model(GENERATOR)
+    usable = [s for s in scenarios if adversary_of(s, model.fcfg) is not None][:n]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for s, g in zip(usable, generate(usable, model, "solvable"), strict=True):
+        png, _ = render_generation(s, g, logged_prior(s, model.fcfg.future), out_dir / f"{s.id}.png")
+        solvable = 0 if g.verdicts is None else int(g.verdicts.solvable.sum())
+        rows.append({"id": s.id, "png": png, "solvable": solvable, "kept_base": g.kept_base})
+    return rows
+
+
+def run(out_dir: Path, gifs: int, synth_n: int, generations: int = 3) -> dict[str, object]:
     from alignadv.cli.data_summary import print_summary
     from alignadv.scenario.render import render_gif, render_scenario
 
@@ -56,11 +86,13 @@ def run(out_dir: Path, gifs: int, synth_n: int) -> dict[str, object]:
     render_dir.mkdir(parents=True, exist_ok=True)
     pngs = [render_scenario(s, render_dir / f"{s.id}.png") for s in scenarios]
     gif_paths = [render_gif(s, render_dir / f"{s.id}.gif") for s in scenarios[:gifs]]
+    generated = _generate(scenarios, out_dir / "generate", generations)
     return {
         "used": used,
         "dataset": dataset,
         "pngs": pngs,
         "gifs": gif_paths,
+        "generated": generated,
         "seconds": round(time.perf_counter() - started, 1),
     }
 
@@ -70,10 +102,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None, help="output folder (default: <runs_dir>/demo)")
     parser.add_argument("--gifs", type=int, default=3, help="how many scenarios to animate (default 3)")
     parser.add_argument("--synth-n", type=int, default=12, help="synthesised scenarios when real data is absent")
+    parser.add_argument("--generate", type=int, default=3, help="scenarios to perturb with the generator (default 3)")
     args = parser.parse_args(argv)
     out_dir = args.out or resolve_path(get_settings().runs_dir) / "demo"
     try:
-        report = run(out_dir, args.gifs, args.synth_n)
+        report = run(out_dir, args.gifs, args.synth_n, args.generate)
     except AlignADVError as exc:
         console.print(f"[red]error:[/] {exc}")
         return exc.exit_code
@@ -82,6 +115,10 @@ def main(argv: list[str] | None = None) -> int:
     console.print(f"dataset:        {report['dataset']}")
     console.print(f"renders (PNG):  {len(report['pngs'])} in {out_dir / 'render'}")  # type: ignore[arg-type]
     console.print(f"animations:     {', '.join(str(p) for p in report['gifs'])}")  # type: ignore[attr-defined]
+    for row in report["generated"]:  # type: ignore[attr-defined]
+        what = "base kept (no solvable candidate)" if row["kept_base"] else f"{row['solvable']}/32 candidates solvable"
+        console.print(f"generated:      {row['png']}  ({what})")
+    console.print("MLflow:         make mlflow-ui  (the runs' store runs/mlruns at http://127.0.0.1:5000)")
     console.print(f"took {report['seconds']} s")
     return 0
 

@@ -50,6 +50,16 @@ def _check_renders(render: Path, ids: list[str], gif_id: str) -> None:
         assert gif.n_frames > 10
 
 
+def _check_generation(folder: Path, stderr: str, ids: set[str]) -> None:
+    """The recorded generator perturbed up to 3 scenarios: one PNG each, each named in the summary."""
+    pngs = sorted(folder.glob("*.png"))
+    assert 1 <= len(pngs) <= 3 and {p.stem for p in pngs} <= ids
+    assert stderr.count("generated:") == len(pngs) and "make mlflow-ui" in stderr
+    for p in pngs:
+        with Image.open(p) as png:
+            assert png.format == "PNG" and min(png.size) >= 400
+
+
 def test_demo_on_synthesised_scenarios_when_real_data_is_absent(tmp_path: Path) -> None:
     out = _demo(tmp_path, tmp_path / "no-such-folder", "--synth-n", "4", "--gifs", "1")
     assert f"Real ScenarioNet data not found at {tmp_path / 'no-such-folder'}" in out.stderr
@@ -61,6 +71,7 @@ def test_demo_on_synthesised_scenarios_when_real_data_is_absent(tmp_path: Path) 
     assert [s.id for s in load_dataset(demo / "dataset")] == SYNTH_IDS  # hashes verified on read
     assert all(i in out.stdout for i in SYNTH_IDS), "the summary table lists every scenario"
     _check_renders(demo / "render", SYNTH_IDS, gif_id=SYNTH_IDS[0])
+    _check_generation(demo / "generate", out.stderr, set(SYNTH_IDS))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"], "the demo wrote outside its runs dir"
 
 
@@ -72,3 +83,4 @@ def test_demo_on_the_real_scenarios(tmp_path: Path, real_data_dir: Path, real_fi
     ids = read_manifest(demo / "dataset").ids
     assert len(ids) == len(real_files) and len(set(ids)) == len(ids)
     _check_renders(demo / "render", ids, gif_id=ids[0])
+    _check_generation(demo / "generate", out.stderr, set(ids))
