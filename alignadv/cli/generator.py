@@ -85,6 +85,21 @@ class _Logger:
             self.tracker.finish()
 
 
+def _finish_job(run: Path, doc: dict[str, Any], names: list[str], log: _Logger, publish_to: Path | None,
+                json_output: bool) -> bool:  # fmt: skip
+    """The end of a training job: its files to MLflow, published if asked, the JSON document printed.
+    Returns whether the caller should still print its human summary (not with --json)."""
+    from alignadv.generator.jobs import publish_model
+
+    log.finish([run / n for n in names])
+    if publish_to is not None:
+        doc["published"] = [str(p) for p in publish_model(run, publish_to, names)]
+    doc["run_dir"] = str(run)
+    if json_output:
+        print_json(doc)
+    return not json_output
+
+
 @app.command("pretrain")
 def pretrain_command(
     run_dir: Annotated[
@@ -104,7 +119,7 @@ def pretrain_command(
     from dataclasses import asdict
 
     from alignadv.generator.config import ModelConfig, TrainConfig
-    from alignadv.generator.jobs import publish_model, run_pretrain, tiny_config
+    from alignadv.generator.jobs import run_pretrain, tiny_config
 
     run = run_dir or _runs("generator", "pretrain")
     _check_run_dir(run, resume, "checkpoint.pt")
@@ -113,14 +128,8 @@ def pretrain_command(
     log = _Logger(run, "pretrain", {"extra": extra, "val": val, **asdict(tc), **asdict(mc)}, track, json_output)
     doc = run_pretrain(run, extra=extra, val=val, train_config=tc, model_config=mc, resume=resume, log=log)
     names = ["best.pt", "pretrain_report.json", "history.json", "pretraining.png"]
-    log.finish([run / n for n in names])
-    if publish:
-        doc["published"] = [str(p) for p in publish_model(run, RESULTS / "pretrained", names)]
-    doc["run_dir"] = str(run)
-    if json_output:
-        print_json(doc)
-        return
-    _print_forecasting(doc["forecasting"])
+    if _finish_job(run, doc, names, log, RESULTS / "pretrained" if publish else None, json_output):
+        _print_forecasting(doc["forecasting"])
 
 
 def _print_forecasting(report: dict[str, Any]) -> None:
@@ -157,7 +166,7 @@ def finetune_command(
     json_output: JsonFlag = False,
 ) -> None:
     """Fine-tune the generator with DPO on expert-labelled preference pairs of the training split."""
-    from alignadv.generator.jobs import publish_model, run_finetune
+    from alignadv.generator.jobs import run_finetune
 
     if not reference.is_file():
         raise GenerationError(f"{reference}: no such model file (run 'alignadv generator pretrain --publish')")
@@ -167,12 +176,7 @@ def finetune_command(
     log = _Logger(run, "finetune", params, track, json_output)
     doc = run_finetune(reference, run, epochs=epochs, lr=lr, beta=beta, k=k, heldout=heldout, resume=resume, log=log)
     names = ["finetuned.pt", "finetune_report.json", "history.json", "dpo_dynamics.png"]
-    log.finish([run / n for n in names])
-    if publish:
-        doc["published"] = [str(p) for p in publish_model(run, RESULTS / "finetuned", names)]
-    doc["run_dir"] = str(run)
-    if json_output:
-        print_json(doc)
+    if not _finish_job(run, doc, names, log, RESULTS / "finetuned" if publish else None, json_output):
         return
     err_console.print(f"preference data: {doc['preferences']}", highlight=False)
     err_console.print(

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
@@ -36,6 +35,7 @@ from alignadv.generator.generate import Mode
 from alignadv.generator.model import Forecaster
 from alignadv.generator.pretrain_data import extra_scenarios, forecasting_report, pretraining_features
 from alignadv.generator.train import BEST, CHECKPOINT, load_model, pretrain, save_model
+from alignadv.rl.publish import copy_file
 from alignadv.scenario.types import Scenario
 
 VAL_SEED_BASE = 5000
@@ -312,27 +312,10 @@ def _figure(n: int) -> tuple[Any, list[Any]]:
     return fig, [fig.add_subplot(1, n, i + 1) for i in range(n)]
 
 
-def plot_pretraining(history: Sequence[Mapping[str, Any]], path: Path) -> Path:
-    """Training loss, validation minADE / minFDE at K = 6 per epoch."""
-    fig, axes = _figure(3)
-    ep = [r["epoch"] for r in history]
-    for ax, key, title in zip(axes, ("train/loss", "val/minADE@6", "val/minFDE@6"),
-                              ("train loss", "val minADE@6 (m)", "val minFDE@6 (m)"), strict=True):  # fmt: skip
-        ax.plot(ep, [r.get(key, np.nan) for r in history], marker="o", ms=3)
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("epoch", fontsize=8)
-        ax.tick_params(labelsize=7)
-    fig.tight_layout()
-    fig.savefig(path)
-    return path
-
-
-def plot_dpo(history: Sequence[Mapping[str, Any]], path: Path) -> Path:
-    """The paper's training-dynamics figure: loss, reward margin, held-out solvable rate, crash rate, min TTC."""
-    keys = [("loss", "DPO loss"), ("reward_margin", "reward margin"), ("heldout/solvable_rate", "solvable rate"),
-            ("heldout/expert_crash_rate", "expert crash rate"), ("heldout/min_ttc_s", "mean min TTC (s)")]  # fmt: skip
-    fig, axes = _figure(len(keys))
-    for ax, (key, title) in zip(axes, keys, strict=True):
+def _plot_history(history: Sequence[Mapping[str, Any]], panels: Sequence[tuple[str, str]], path: Path) -> Path:
+    """One panel per (history key, title): the key's value at every epoch that has it."""
+    fig, axes = _figure(len(panels))
+    for ax, (key, title) in zip(axes, panels, strict=True):
         rows = [r for r in history if key in r]
         ax.plot([r["epoch"] for r in rows], [r[key] for r in rows], marker="o", ms=3)
         ax.set_title(title, fontsize=9)
@@ -343,6 +326,24 @@ def plot_dpo(history: Sequence[Mapping[str, Any]], path: Path) -> Path:
     return path
 
 
+def plot_pretraining(history: Sequence[Mapping[str, Any]], path: Path) -> Path:
+    """Training loss, validation minADE / minFDE at K = 6 per epoch."""
+    panels = [("train/loss", "train loss"), ("val/minADE@6", "val minADE@6 (m)"), ("val/minFDE@6", "val minFDE@6 (m)")]
+    return _plot_history(history, panels, path)
+
+
+def plot_dpo(history: Sequence[Mapping[str, Any]], path: Path) -> Path:
+    """The paper's training-dynamics figure: loss, reward margin, held-out solvable rate, crash rate, min TTC."""
+    panels = [
+        ("loss", "DPO loss"),
+        ("reward_margin", "reward margin"),
+        ("heldout/solvable_rate", "solvable rate"),
+        ("heldout/expert_crash_rate", "expert crash rate"),
+        ("heldout/min_ttc_s", "mean min TTC (s)"),
+    ]
+    return _plot_history(history, panels, path)
+
+
 def publish_model(run_dir: Path | str, results_dir: Path | str, names: Sequence[str]) -> list[Path]:
     """Copy `names` (files of the run dir that exist) into `results_dir`, each atomically; the paths written."""
     run, out = Path(run_dir), Path(results_dir)
@@ -351,10 +352,7 @@ def publish_model(run_dir: Path | str, results_dir: Path | str, names: Sequence[
     for name in names:
         src = run / name
         if src.is_file():
-            tmp = out / f".{name}.tmp-{os.getpid()}"
-            shutil.copy2(src, tmp)
-            os.replace(tmp, out / name)
-            written.append(out / name)
+            written.append(copy_file(src, out / name))
     return written
 
 

@@ -77,20 +77,9 @@ def evaluate_policy(
 
     A bundle whose observation size differs from the preset's is refused (PolicyBundleError, one line)."""
     started = time.perf_counter()
-    act = bundle_policy(policy) if isinstance(policy, PolicyBundle) else policy
-    cfg = sim_config or SimConfig()
-    pool = ScenarioPool(scenarios, cfg, resolve_observation(observation))
-    if pool.observer is None:
-        raise ValueError("evaluation needs an observation preset")
-    if isinstance(policy, PolicyBundle):
-        policy.check_obs_dim(pool.obs_dim, f"the observation preset {observation!r}")
-    state = core.reset(pool.batch, cfg, rows=np.arange(len(pool.ids), dtype=np.int32), record_trace=gif > 0)
-    crashes: list[list[tuple[int, int]]] = [[] for _ in pool.ids]
-    while not state.done.all():
-        action = np.asarray(act(pool.observer(pool.batch, state)), np.float32).reshape(len(pool.ids), 2)
-        state, info = core.step(pool.batch, state, action, cfg)
-        if gif > 0:
-            _note_crashes(crashes, info, state, pool)
+    crashes: list[list[tuple[int, int]]] = [[] for _ in scenarios]
+    note = (lambda info, state, pool: _note_crashes(crashes, info, state, pool)) if gif > 0 else None
+    state, pool = _drive(policy, scenarios, observation, sim_config, record_trace=gif > 0, on_step=note)
     rows = episode_metrics(state).records(pool.ids)
     summary = {name: float(np.mean([r[key] for r in rows])) for name, key in SUMMARY_KEYS.items()}
     summary["num_scenarios"] = float(len(rows))
@@ -104,6 +93,18 @@ def rollout_traces(
 ) -> list[NDArray[np.float32]]:  # fmt: skip
     """The ego's (x m, y m, heading rad) at every log frame of one deterministic episode per scenario
     (float32[T, 3], NaN where not simulated), e.g. a policy's own trajectory as the generator's ego prior."""
+    state, pool = _drive(policy, scenarios, observation, sim_config, record_trace=True)
+    assert state.trace is not None
+    return [state.trace[i, : s.num_frames].copy() for i, s in enumerate(pool.scenarios)]
+
+
+def _drive(
+    policy: ActionFn | PolicyBundle, scenarios: Sequence[Scenario], observation: str, sim_config: SimConfig | None,
+    *, record_trace: bool, on_step: Callable[[Any, Any, ScenarioPool], None] | None = None,
+) -> tuple[Any, ScenarioPool]:  # fmt: skip
+    """One deterministic episode per scenario, all rows stepped together to the end: (final state, pool).
+    `on_step(info, state, pool)` runs after every step. A bundle whose observation size differs from the
+    preset's is refused (PolicyBundleError, one line)."""
     act = bundle_policy(policy) if isinstance(policy, PolicyBundle) else policy
     cfg = sim_config or SimConfig()
     pool = ScenarioPool(scenarios, cfg, resolve_observation(observation))
@@ -111,12 +112,13 @@ def rollout_traces(
         raise ValueError("a rollout needs an observation preset")
     if isinstance(policy, PolicyBundle):
         policy.check_obs_dim(pool.obs_dim, f"the observation preset {observation!r}")
-    state = core.reset(pool.batch, cfg, rows=np.arange(len(pool.ids), dtype=np.int32), record_trace=True)
+    state = core.reset(pool.batch, cfg, rows=np.arange(len(pool.ids), dtype=np.int32), record_trace=record_trace)
     while not state.done.all():
         action = np.asarray(act(pool.observer(pool.batch, state)), np.float32).reshape(len(pool.ids), 2)
-        state, _ = core.step(pool.batch, state, action, cfg)
-    assert state.trace is not None
-    return [state.trace[i, : s.num_frames].copy() for i, s in enumerate(pool.scenarios)]
+        state, info = core.step(pool.batch, state, action, cfg)
+        if on_step is not None:
+            on_step(info, state, pool)
+    return state, pool
 
 
 def _note_crashes(crashes: list[list[tuple[int, int]]], info: Any, state: Any, pool: ScenarioPool) -> None:

@@ -54,11 +54,16 @@ def publish_run(run_dir: str | Path, results_dir: str | Path) -> list[Path]:
         if src.is_dir():
             written.append(_replace_dir(src, out / name))
         elif src.is_file():
-            tmp = out / f".{name}.tmp-{os.getpid()}"
-            shutil.copy2(src, tmp)
-            os.replace(tmp, out / name)
-            written.append(out / name)
+            written.append(copy_file(src, out / name))
     return written
+
+
+def copy_file(src: Path, target: Path) -> Path:
+    """Copy file `src` to `target` under a temporary name beside it, then rename it into place (atomic)."""
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    shutil.copy2(src, tmp)
+    os.replace(tmp, target)
+    return target
 
 
 def _replace_dir(src: Path, target: Path) -> Path:

@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
 import torch
 from PIL import Image
 
-from alignadv import cli
 from alignadv.errors import DatasetError, GenerationError, RunDirError
 from alignadv.generator.config import ModelConfig
 from alignadv.generator.model import Forecaster
@@ -19,16 +17,8 @@ from alignadv.scenario.codec import encode_scenario
 from alignadv.scenario.dataset import write_dataset
 from alignadv.scenario.scenarionet import read_scenarionet_file
 from alignadv.scenario.types import AgentType
+from tests.unit.cli.runner import run
 from tests.unit.scenario.builders import AgentSpec, make_scenario
-
-
-def _main(monkeypatch: pytest.MonkeyPatch, *args: str) -> int:
-    monkeypatch.setattr(sys, "argv", ["alignadv", *args])
-    try:
-        cli.main()
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return 0
 
 
 @pytest.fixture
@@ -50,10 +40,10 @@ def dataset(tmp_path: Path) -> Path:
 
 def test_generate_vanilla_writes_record_pictures_and_export(monkeypatch, capsys, tmp_path, model_file, dataset) -> None:  # type: ignore[no-untyped-def]
     out, export = tmp_path / "out", tmp_path / "export"
-    code = _main(monkeypatch, "generate", str(dataset), "--mode", "vanilla", "--model", str(model_file), "--k", "4",
-                 "--out", str(out), "--export-scenarionet", str(export), "--json")  # fmt: skip
-    assert code == 0
-    doc = json.loads(capsys.readouterr().out)
+    done = run(monkeypatch, capsys, "generate", str(dataset), "--mode", "vanilla", "--model", str(model_file),
+               "--k", "4", "--out", str(out), "--export-scenarionet", str(export), "--json")  # fmt: skip
+    assert done.code == 0, done.stderr
+    doc = json.loads(done.stdout)
     assert doc["scenarios"] == 3 and doc["skipped_no_adversary"] == 1 and len(doc["rows"]) == 2
     assert json.loads((out / "generation.json").read_text()) == doc
     for row in doc["rows"]:
@@ -64,10 +54,10 @@ def test_generate_vanilla_writes_record_pictures_and_export(monkeypatch, capsys,
 
 
 def test_generate_gif_of_one_scenario(monkeypatch, capsys, tmp_path, model_file, dataset) -> None:  # type: ignore[no-untyped-def]
-    code = _main(monkeypatch, "generate", str(dataset), "--id", "s1", "--mode", "vanilla", "--model", str(model_file),
-                 "--k", "4", "--gif", "--out", str(tmp_path / "o"), "--json")  # fmt: skip
-    assert code == 0
-    (row,) = json.loads(capsys.readouterr().out)["rows"]
+    done = run(monkeypatch, capsys, "generate", str(dataset), "--id", "s1", "--mode", "vanilla", "--model",
+               str(model_file), "--k", "4", "--gif", "--out", str(tmp_path / "o"), "--json")  # fmt: skip
+    assert done.code == 0, done.stderr
+    (row,) = json.loads(done.stdout)["rows"]
     assert Image.open(row["gif"]).n_frames > 10
 
 
@@ -81,37 +71,40 @@ def test_generate_gif_of_one_scenario(monkeypatch, capsys, tmp_path, model_file,
     ],
 )
 def test_generate_bad_input_is_one_line(monkeypatch, capsys, model_file, dataset, extra, code, message) -> None:  # type: ignore[no-untyped-def]
-    assert _main(monkeypatch, "generate", str(dataset), "--model", str(model_file), *extra) == code
-    err = capsys.readouterr().err
-    assert err.startswith("error: ") and message in err and err.count("\n") == 1
+    done = run(monkeypatch, capsys, "generate", str(dataset), "--model", str(model_file), *extra)
+    assert done.code == code
+    done.one_line_error(message)
 
 
 def test_generate_missing_model_and_file(monkeypatch, capsys, tmp_path, dataset) -> None:  # type: ignore[no-untyped-def]
-    assert (
-        _main(monkeypatch, "generate", str(dataset), "--model", str(tmp_path / "none.pt")) == GenerationError.exit_code
-    )
-    assert "none.pt: no such model file" in capsys.readouterr().err
+    done = run(monkeypatch, capsys, "generate", str(dataset), "--model", str(tmp_path / "none.pt"))
+    assert done.code == GenerationError.exit_code
+    done.one_line_error("none.pt: no such model file")
     pb = tmp_path / "x.pb"
     pb.write_bytes(encode_scenario(make_scenario(scenario_id="x")))
-    assert _main(monkeypatch, "generate", str(tmp_path / "missing.pb")) == DatasetError.exit_code
+    assert run(monkeypatch, capsys, "generate", str(tmp_path / "missing.pb")).code == DatasetError.exit_code
 
 
 def test_generator_jobs_refuse_a_used_run_dir_and_bad_sets(monkeypatch, capsys, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    run = tmp_path / "run"
-    run.mkdir()
-    (run / "checkpoint.pt").write_bytes(b"")
-    assert _main(monkeypatch, "generator", "pretrain", "--run-dir", str(run), "--no-track") == RunDirError.exit_code
-    assert "pass --resume" in capsys.readouterr().err
-    assert _main(monkeypatch, "generator", "evaluate", "--sets", "train,valid") == 2
-    assert "unknown set(s) valid" in capsys.readouterr().err
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "checkpoint.pt").write_bytes(b"")
+    done = run(monkeypatch, capsys, "generator", "pretrain", "--run-dir", str(run_dir), "--no-track")
+    assert done.code == RunDirError.exit_code
+    done.one_line_error("pass --resume")
+    done = run(monkeypatch, capsys, "generator", "evaluate", "--sets", "train,valid")
+    assert done.code == 2
+    done.one_line_error("unknown set(s) valid")
     missing = str(tmp_path / "none.pt")
-    assert _main(monkeypatch, "generator", "finetune", "--reference", missing) == GenerationError.exit_code
+    assert run(monkeypatch, capsys, "generator", "finetune", "--reference", missing).code == GenerationError.exit_code
 
 
 def test_gallery_refuses_bad_input(monkeypatch, capsys, tmp_path, model_file) -> None:  # type: ignore[no-untyped-def]
-    assert _main(monkeypatch, "generator", "gallery", "--split", "valid") == 2
-    assert "unknown split 'valid'" in capsys.readouterr().err
-    code = _main(monkeypatch, "generator", "gallery", "--pretrained", str(model_file), "--finetuned",
-                 str(tmp_path / "none.pt"), "--out", str(tmp_path / "g"))  # fmt: skip
-    assert code == GenerationError.exit_code and "none.pt: no such model file" in capsys.readouterr().err
+    done = run(monkeypatch, capsys, "generator", "gallery", "--split", "valid")
+    assert done.code == 2
+    done.one_line_error("unknown split 'valid'")
+    done = run(monkeypatch, capsys, "generator", "gallery", "--pretrained", str(model_file), "--finetuned",
+               str(tmp_path / "none.pt"), "--out", str(tmp_path / "g"))  # fmt: skip
+    assert done.code == GenerationError.exit_code
+    done.one_line_error("none.pt: no such model file")
     assert not (tmp_path / "g").exists()  # nothing written before the inputs are checked
