@@ -28,6 +28,11 @@ from alignadv.errors import DatasetError
 MAX_SCENARIOS = 1_000_000
 """Upper bound of `--n` (≈ 20 GB of scenarios; the paper's set is 480)."""
 
+SynthDir = Annotated[Path, typer.Argument(metavar="SYNTH_DIR", help="Synthesised dataset folder.")]
+RealDir = Annotated[Path, typer.Argument(metavar="REAL_DIR", help="Imported real dataset folder.")]
+SynthSplit = Annotated[str | None, typer.Option("--split", help="Use only this split of SYNTH_DIR.")]
+JsonFlag = Annotated[bool, typer.Option("--json", help="Print exactly one JSON document.")]
+
 
 def parse_families(spec: str | None) -> dict[str, float] | None:
     """'intersection=2,straight=1' -> {'intersection': 2.0, 'straight': 1.0}; None keeps the defaults."""
@@ -86,7 +91,7 @@ def synth_command(
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Replace DATASET_DIR if it is an AlignADV dataset.")
     ] = False,
-    json_output: Annotated[bool, typer.Option("--json", help="Print exactly one JSON document.")] = False,
+    json_output: JsonFlag = False,
 ) -> None:
     """Synthesise the procedural naturalistic data set (deterministic by seed) with train/test splits."""
     from alignadv.scenario.dataset import prepare_target, write_dataset
@@ -142,6 +147,13 @@ def _load(dataset: Path, source: str | None, split: str | None, label: str, json
     return kept
 
 
+def _runs_data(name: str) -> Path:
+    """`<runs_dir>/data/<name>`: where a comparison report goes unless --out says otherwise."""
+    from alignadv.settings import get_settings, resolve_path
+
+    return resolve_path(get_settings().runs_dir) / "data" / name
+
+
 def _realism_table(rows: dict[str, dict[str, Any]]) -> Table:
     table = Table(title="realism (W1 = 1-Wasserstein distance)", title_justify="left", header_style="bold")
     for col in ("feature", "unit", "synth p50", "real p50", "W1", "trimmed W1", "/ real spread", "grade"):
@@ -157,8 +169,8 @@ def _realism_table(rows: dict[str, dict[str, Any]]) -> Table:
 
 
 def compare_command(
-    synth_dir: Annotated[Path, typer.Argument(metavar="SYNTH_DIR", help="Synthesised dataset folder.")],
-    real_dir: Annotated[Path, typer.Argument(metavar="REAL_DIR", help="Imported real dataset folder.")],
+    synth_dir: SynthDir,
+    real_dir: RealDir,
     out: Annotated[
         Path | None,
         typer.Option("--out", metavar="DIR", help="Folder for the report files (default: <runs_dir>/data/compare)."),
@@ -166,8 +178,8 @@ def compare_command(
     real_source: Annotated[
         str, typer.Option("--real-source", help="Real scenarios to use: a source name or 'all'.")
     ] = "waymo",
-    split: Annotated[str | None, typer.Option("--split", help="Use only this split of SYNTH_DIR.")] = None,
-    json_output: Annotated[bool, typer.Option("--json", help="Print exactly one JSON document.")] = False,
+    split: SynthSplit = None,
+    json_output: JsonFlag = False,
 ) -> None:
     """Compare speed, acceleration, yaw rate, headway, nearest-neighbour distance and TTC of two sets."""
     from alignadv.scenario.quality import check_scenario, summarize_quality
@@ -183,9 +195,7 @@ def compare_command(
         "real": summarize_quality(check_scenario(s) for s in real),
     }
     if out is None:
-        from alignadv.settings import get_settings, resolve_path
-
-        out = resolve_path(get_settings().runs_dir) / "data" / "compare"
+        out = _runs_data("compare")
     paths = write_report(report, out, extra={"quality": quality})
     doc = report.to_json() | {"quality": quality, "files": {k: str(v) for k, v in paths.items()}}
     if json_output:
@@ -210,8 +220,8 @@ def _map_table(rows: dict[str, dict[str, Any]]) -> Table:
 
 
 def map_stats_command(
-    synth_dir: Annotated[Path, typer.Argument(metavar="SYNTH_DIR", help="Synthesised dataset folder.")],
-    real_dir: Annotated[Path, typer.Argument(metavar="REAL_DIR", help="Imported real dataset folder.")],
+    synth_dir: SynthDir,
+    real_dir: RealDir,
     out: Annotated[
         Path | None,
         typer.Option("--out", metavar="DIR", help="Folder for the report files (default: <runs_dir>/data/map_stats)."),
@@ -219,8 +229,8 @@ def map_stats_command(
     real_source: Annotated[
         str, typer.Option("--real-source", help="Real scenarios to use: a source name or 'all'.")
     ] = "all",
-    split: Annotated[str | None, typer.Option("--split", help="Use only this split of SYNTH_DIR.")] = None,
-    json_output: Annotated[bool, typer.Option("--json", help="Print exactly one JSON document.")] = False,
+    split: SynthSplit = None,
+    json_output: JsonFlag = False,
 ) -> None:
     """Compare the maps and routes of two sets: lane spacing and count, curvature, junction turns, the route's
     turn and tightest radius in its first 30 m, the SDC's initial speed (`alignadv.scenario.map_stats`)."""
@@ -230,9 +240,7 @@ def map_stats_command(
     real = _load(real_dir, real_source, None, "real", json_output)
     report = compare_maps(synth, real)
     if out is None:
-        from alignadv.settings import get_settings, resolve_path
-
-        out = resolve_path(get_settings().runs_dir) / "data" / "map_stats"
+        out = _runs_data("map_stats")
     labels = (f"synthetic ({synth_dir.name})", f"real {real_source} ({real_dir.name})")
     paths = write_map_report(report, out, *labels)
     doc = {k: v for k, v in report.items() if not k.startswith("_")}
