@@ -12,7 +12,7 @@
   previous policy's rollout), and the ego prior of each base (its last 5 ego trajectories, CAT's deque).
 
 `MemoryLibrary` implements it in process memory for unit tests and single-process runs; the Redis
-implementation (services issue) passes the same shared test suite (tests/unit/curriculum). Nothing here
+implementation (`redis_library.RedisLibrary`) passes the same shared test suite (tests/unit/curriculum). Nothing here
 imports a service library, and this module never samples or trains.
 """
 
@@ -83,6 +83,11 @@ class ScenarioLibrary(Protocol):
     def context(self, scenario_id: str) -> Mapping[str, NDArray[Any]] | None: ...
     def push_ego_trajectory(self, base_id: str, trajectory: NDArray[np.float32]) -> None: ...
     def ego_prior(self, base_id: str) -> tuple[NDArray[np.float32], ...]: ...
+    def size(self) -> int: ...
+    def count(self, name: str, by: int = 1) -> int: ...
+    def counters(self) -> dict[str, int]: ...
+    def set_env_steps(self, steps: int) -> None: ...
+    def env_steps(self) -> int: ...
 
 
 @dataclass
@@ -100,6 +105,8 @@ class MemoryLibrary:
     _outcomes: dict[str, deque[Outcome]] = field(default_factory=dict)
     _contexts: dict[str, dict[str, NDArray[Any]]] = field(default_factory=dict)
     _priors: dict[str, deque[NDArray[np.float32]]] = field(default_factory=dict)
+    _counters: dict[str, int] = field(default_factory=dict)
+    _env_steps: int = 0
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     def __post_init__(self) -> None:
@@ -209,6 +216,30 @@ class MemoryLibrary:
     def ego_prior(self, base_id: str) -> tuple[NDArray[np.float32], ...]:
         with self._lock:
             return tuple(self._priors.get(base_id, ()))
+
+    def size(self) -> int:
+        """Number of live scenarios (bases and variants) over all splits."""
+        with self._lock:
+            return len(self._items)
+
+    def count(self, name: str, by: int = 1) -> int:
+        """Add `by` to the named counter (episodes, generation misses, ...); returns the new value."""
+        with self._lock:
+            self._counters[name] = self._counters.get(name, 0) + int(by)
+            return self._counters[name]
+
+    def counters(self) -> dict[str, int]:
+        with self._lock:
+            return dict(self._counters)
+
+    def set_env_steps(self, steps: int) -> None:
+        """Publish the learner's env-step counter (the coordinator schedules re-weighting by it)."""
+        with self._lock:
+            self._env_steps = int(steps)
+
+    def env_steps(self) -> int:
+        with self._lock:
+            return self._env_steps
 
 
 def library_from(scenarios: Sequence[Scenario], split: str, capacity: int = N_MAX) -> MemoryLibrary:

@@ -160,3 +160,70 @@ class AdversarialVariant(_message.Message):
     generator_version: str
     sequence: int
     def __init__(self, schema_version: _Optional[int] = ..., id: _Optional[str] = ..., base_id: _Optional[str] = ..., adversary_id: _Optional[str] = ..., start_index: _Optional[int] = ..., position: _Optional[_Union[NDArray, _Mapping]] = ..., heading: _Optional[_Union[NDArray, _Mapping]] = ..., velocity: _Optional[_Union[NDArray, _Mapping]] = ..., score: _Optional[float] = ..., verdict: _Optional[_Union[Verdict, _Mapping]] = ..., generator_version: _Optional[str] = ..., sequence: _Optional[int] = ...) -> None: ...
+
+class Outcome(_message.Message):
+    __slots__ = ("crash", "route_completion", "success", "cost", "env_steps")
+    CRASH_FIELD_NUMBER: _ClassVar[int]
+    ROUTE_COMPLETION_FIELD_NUMBER: _ClassVar[int]
+    SUCCESS_FIELD_NUMBER: _ClassVar[int]
+    COST_FIELD_NUMBER: _ClassVar[int]
+    ENV_STEPS_FIELD_NUMBER: _ClassVar[int]
+    crash: bool
+    route_completion: float
+    success: bool
+    cost: float
+    env_steps: int
+    def __init__(self, crash: _Optional[bool] = ..., route_completion: _Optional[float] = ..., success: _Optional[bool] = ..., cost: _Optional[float] = ..., env_steps: _Optional[int] = ...) -> None: ...
+
+class ArrayMap(_message.Message):
+    __slots__ = ("arrays",)
+    class ArraysEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: NDArray
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[_Union[NDArray, _Mapping]] = ...) -> None: ...
+    ARRAYS_FIELD_NUMBER: _ClassVar[int]
+    arrays: _containers.MessageMap[str, NDArray]
+    def __init__(self, arrays: _Optional[_Mapping[str, NDArray]] = ...) -> None: ...
+
+class WeightVersionMeta(_message.Message):
+    __slots__ = ("version", "source", "env_steps", "size")
+    VERSION_FIELD_NUMBER: _ClassVar[int]
+    SOURCE_FIELD_NUMBER: _ClassVar[int]
+    ENV_STEPS_FIELD_NUMBER: _ClassVar[int]
+    SIZE_FIELD_NUMBER: _ClassVar[int]
+    version: int
+    source: str
+    env_steps: int
+    size: int
+    def __init__(self, version: _Optional[int] = ..., source: _Optional[str] = ..., env_steps: _Optional[int] = ..., size: _Optional[int] = ...) -> None: ...
+
+class EvalJob(_message.Message):
+    __slots__ = ("job_id", "base_id", "candidates", "submitted_at")
+    JOB_ID_FIELD_NUMBER: _ClassVar[int]
+    BASE_ID_FIELD_NUMBER: _ClassVar[int]
+    CANDIDATES_FIELD_NUMBER: _ClassVar[int]
+    SUBMITTED_AT_FIELD_NUMBER: _ClassVar[int]
+    job_id: str
+    base_id: str
+    candidates: _containers.RepeatedCompositeFieldContainer[AdversarialVariant]
+    submitted_at: float
+    def __init__(self, job_id: _Optional[str] = ..., base_id: _Optional[str] = ..., candidates: _Optional[_Iterable[_Union[AdversarialVariant, _Mapping]]] = ..., submitted_at: _Optional[float] = ...) -> None: ...
+
+class EvalResult(_message.Message):
+    __slots__ = ("job_id", "verdicts", "worker", "seconds", "error", "attempt")
+    JOB_ID_FIELD_NUMBER: _ClassVar[int]
+    VERDICTS_FIELD_NUMBER: _ClassVar[int]
+    WORKER_FIELD_NUMBER: _ClassVar[int]
+    SECONDS_FIELD_NUMBER: _ClassVar[int]
+    ERROR_FIELD_NUMBER: _ClassVar[int]
+    ATTEMPT_FIELD_NUMBER: _ClassVar[int]
+    job_id: str
+    verdicts: _containers.RepeatedCompositeFieldContainer[Verdict]
+    worker: str
+    seconds: float
+    error: str
+    attempt: int
+    def __init__(self, job_id: _Optional[str] = ..., verdicts: _Optional[_Iterable[_Union[Verdict, _Mapping]]] = ..., worker: _Optional[str] = ..., seconds: _Optional[float] = ..., error: _Optional[str] = ..., attempt: _Optional[int] = ...) -> None: ...

@@ -169,28 +169,14 @@ def variant_to_pb(v: AdversarialVariant) -> pb.AdversarialVariant:
     for name in ("position", "heading", "velocity"):
         _array_to_pb(getattr(v, name), getattr(msg, name))
     if v.verdict is not None:
-        msg.verdict.CopyFrom(
-            pb.Verdict(
-                collision=v.verdict.collision,
-                route_completion=v.verdict.route_completion,
-                min_ttc=v.verdict.min_ttc,
-                solvable=v.verdict.solvable,
-            )
-        )
+        msg.verdict.CopyFrom(verdict_to_pb(v.verdict))
     return msg
 
 
 def variant_from_pb(msg: pb.AdversarialVariant) -> AdversarialVariant:
     if msg.schema_version > SCHEMA_VERSION:
         raise CodecError(f"variant schema version {msg.schema_version} is newer than supported {SCHEMA_VERSION}")
-    verdict = None
-    if msg.HasField("verdict"):
-        verdict = Verdict(
-            collision=msg.verdict.collision,
-            route_completion=msg.verdict.route_completion,
-            min_ttc=msg.verdict.min_ttc,
-            solvable=msg.verdict.solvable,
-        )
+    verdict = verdict_from_pb(msg.verdict) if msg.HasField("verdict") else None
     return AdversarialVariant(
         id=msg.id,
         base_id=msg.base_id,
@@ -221,3 +207,88 @@ def decode_variant(data: bytes) -> AdversarialVariant:
     if not msg.id:
         raise CodecError("not an AdversarialVariant message: empty id")
     return variant_from_pb(msg)
+
+
+# evaluator jobs ------------------------------------------------------------------------------
+def verdict_to_pb(v: Verdict) -> pb.Verdict:
+    return pb.Verdict(collision=v.collision, route_completion=v.route_completion, min_ttc=v.min_ttc,
+                      solvable=v.solvable)  # fmt: skip
+
+
+def verdict_from_pb(msg: pb.Verdict) -> Verdict:
+    return Verdict(collision=msg.collision, route_completion=msg.route_completion, min_ttc=msg.min_ttc,
+                   solvable=msg.solvable)  # fmt: skip
+
+
+def encode_eval_job(job_id: str, base_id: str, candidates: list[AdversarialVariant], submitted_at: float) -> bytes:
+    """An evaluator-pool job (proto `EvalJob`): the K candidates of one library base scenario."""
+    msg = pb.EvalJob(job_id=job_id, base_id=base_id, submitted_at=submitted_at)
+    for v in candidates:
+        msg.candidates.append(variant_to_pb(v))
+    return msg.SerializeToString(deterministic=True)
+
+
+def decode_eval_job(data: bytes) -> tuple[str, str, list[AdversarialVariant], float]:
+    """(job_id, base_id, candidates, submitted_at) of an `EvalJob`; raises CodecError."""
+    msg = pb.EvalJob()
+    try:
+        msg.ParseFromString(data)
+    except DecodeError as exc:
+        raise CodecError(f"not an EvalJob message: {exc}") from exc
+    if not msg.job_id or not msg.base_id:
+        raise CodecError("not an EvalJob message: empty job_id or base_id")
+    return msg.job_id, msg.base_id, [variant_from_pb(c) for c in msg.candidates], msg.submitted_at
+
+
+def encode_eval_result(job_id: str, verdicts: list[Verdict], worker: str = "", seconds: float = 0.0,
+                       error: str = "", attempt: int = 1) -> bytes:  # fmt: skip
+    """The verdicts of one job in candidate order (proto `EvalResult`), or its error."""
+    msg = pb.EvalResult(job_id=job_id, worker=worker, seconds=seconds, error=error, attempt=attempt)
+    for v in verdicts:
+        msg.verdicts.append(verdict_to_pb(v))
+    return msg.SerializeToString(deterministic=True)
+
+
+def decode_eval_result(data: bytes) -> pb.EvalResult:
+    """The `EvalResult` message (its verdicts via `verdict_from_pb`); raises CodecError."""
+    msg = pb.EvalResult()
+    try:
+        msg.ParseFromString(data)
+    except DecodeError as exc:
+        raise CodecError(f"not an EvalResult message: {exc}") from exc
+    if not msg.job_id:
+        raise CodecError("not an EvalResult message: empty job_id")
+    return msg
+
+
+def encode_array(arr: NDArray[Any]) -> bytes:
+    """One array as an `NDArray` message (bit-exact)."""
+    msg = pb.NDArray()
+    _array_to_pb(np.asarray(arr), msg)
+    return msg.SerializeToString(deterministic=True)
+
+
+def decode_array(data: bytes, name: str = "array") -> NDArray[Any]:
+    msg = pb.NDArray()
+    try:
+        msg.ParseFromString(data)
+    except DecodeError as exc:
+        raise CodecError(f"{name}: not an NDArray message: {exc}") from exc
+    return _array_from_pb(msg, name)
+
+
+def encode_array_map(arrays: dict[str, NDArray[Any]]) -> bytes:
+    """Named arrays (proto `ArrayMap`): a rollout context."""
+    msg = pb.ArrayMap()
+    for k, v in arrays.items():
+        _array_to_pb(np.asarray(v), msg.arrays[k])
+    return msg.SerializeToString(deterministic=True)
+
+
+def decode_array_map(data: bytes) -> dict[str, NDArray[Any]]:
+    msg = pb.ArrayMap()
+    try:
+        msg.ParseFromString(data)
+    except DecodeError as exc:
+        raise CodecError(f"not an ArrayMap message: {exc}") from exc
+    return {k: _array_from_pb(v, k) for k, v in msg.arrays.items()}

@@ -1,8 +1,11 @@
-"""The ScenarioLibrary contract, run against every implementation (today: MemoryLibrary)."""
+"""The ScenarioLibrary contract, run against every implementation: MemoryLibrary and RedisLibrary (a real
+redis-server process, one key prefix per test)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+
+import itertools
 
 import numpy as np
 import pytest
@@ -11,12 +14,25 @@ from alignadv.curriculum.library import EGO_PRIOR_LENGTH, LibraryError, MemoryLi
 from alignadv.scenario.types import AdversarialVariant
 from tests.unit.scenario.builders import make_scenario
 
-IMPLEMENTATIONS: dict[str, Callable[[int], ScenarioLibrary]] = {"memory": lambda cap: MemoryLibrary(capacity=cap)}
+_PREFIX = itertools.count()
+
+
+def _redis_library(request: pytest.FixtureRequest, cap: int) -> ScenarioLibrary:
+    from alignadv.curriculum.redis_library import RedisLibrary
+
+    server = request.getfixturevalue("redis_server")
+    return RedisLibrary.from_url(server.url, capacity=cap, prefix=f"t{next(_PREFIX)}-{request.node.name}:")
+
+
+IMPLEMENTATIONS: dict[str, Callable[[pytest.FixtureRequest, int], ScenarioLibrary]] = {
+    "memory": lambda request, cap: MemoryLibrary(capacity=cap),
+    "redis": _redis_library,
+}
 
 
 @pytest.fixture(params=sorted(IMPLEMENTATIONS))
 def library(request: pytest.FixtureRequest) -> ScenarioLibrary:
-    lib = IMPLEMENTATIONS[request.param](5)
+    lib = IMPLEMENTATIONS[request.param](request, 5)
     for i in range(3):
         lib.add_base(make_scenario(scenario_id=f"base-{i}"), "train")
     lib.add_base(make_scenario(scenario_id="test-0"), "test")
@@ -78,3 +94,26 @@ def test_outcomes_contexts_and_ego_prior(library: ScenarioLibrary) -> None:
         library.record_outcome("nope", Outcome(False, 1.0, True))
     with pytest.raises(LibraryError, match="not in the library"):
         library.add_variant(variant("missing-base", 0))
+
+
+def test_counters_env_steps_and_size(library: ScenarioLibrary) -> None:
+    assert library.size() == 4 and library.counters() == {} and library.env_steps() == 0
+    assert library.count("episodes") == 1 and library.count("episodes", 4) == 5
+    library.set_env_steps(25_000)
+    assert library.counters() == {"episodes": 5} and library.env_steps() == 25_000
+    library.add_variant(variant("base-0", 0))
+    assert library.size() == 5
+
+
+def test_evicted_variants_take_their_outcomes_and_context(library: ScenarioLibrary) -> None:
+    library.add_variant(variant("base-2", 0))
+    library.record_outcome("base-2.v00", Outcome(False, 1.0, True))
+    library.set_context("base-2.v00", {"q": np.zeros((20, 6), np.float32)})
+    for k in range(1, 6):
+        library.add_variant(variant("base-2", k))
+    assert "base-2.v00" not in library.ids("train") and library.outcomes("base-2.v00") == ()
+    assert library.context("base-2.v00") is None
+    with pytest.raises(LibraryError, match="no such"):
+        library.set_context("base-2.v00", {"q": np.zeros(1, np.float32)})
+    with pytest.raises(LibraryError, match="already in the library"):
+        library.add_variant(variant("base-2", 5))
