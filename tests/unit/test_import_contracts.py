@@ -47,6 +47,8 @@ def _n_contracts() -> int:
 def _copy_project(tmp_path: Path) -> Path:
     tree = tmp_path / "tree"
     shutil.copytree(ROOT / "alignadv", tree / "alignadv", ignore=shutil.ignore_patterns("__pycache__"))
+    if (ROOT / "services").is_dir():
+        shutil.copytree(ROOT / "services", tree / "services", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(ROOT / "pyproject.toml", tree / "pyproject.toml")
     return tree
 
@@ -60,6 +62,8 @@ def test_unmodified_copy_keeps_every_contract(tmp_path: Path) -> None:
 def test_planted_violations_break_each_contract_naming_the_line(tmp_path: Path) -> None:
     tree = _copy_project(tmp_path)
     (tree / "alignadv" / "scenario" / "_planted.py").write_text(PLANTED)
+    (tree / "services" / "common" / "_planted.py").write_text("import services.learner\n")
+    (tree / "services" / "generator" / "_planted.py").write_text("import services.predictor\n")
     out = _lint(tree)
     text = out.stdout
     assert out.returncode == 1, text + out.stderr
@@ -71,7 +75,9 @@ def test_planted_violations_break_each_contract_naming_the_line(tmp_path: Path) 
         "- .scenario -> .sim (1 import)",  # the acyclic contract names the cycle-breaking dependency
         "alignadv.scenario._planted -> ray (l.3)",
         "alignadv.scenario._planted -> torch (l.5)",
-        "alignadv.scenario._planted -> services (l.4)",
+        "alignadv.scenario._planted -> services.generator (l.4)",
+        "services.common._planted -> services.learner (l.1)",
+        "services.generator._planted -> services.predictor (l.1)",
     ):
         assert line in text, f"missing from lint-imports output: {line!r}"
 
@@ -97,7 +103,7 @@ def contract_gaps(root: Path, config: dict[str, Any]) -> list[str]:
         if "services" not in linter["root_packages"]:
             gaps.append("services/ exists: add 'services' to [tool.importlinter] root_packages (pyproject.toml)")
         found = {f"services.{p.name}" for p in services.iterdir() if (p / "__init__.py").is_file() or p.suffix == ".py"}
-        found.discard("services.__init__")
+        found -= {"services.__init__.py", "services.common"}  # shared code; its own contract keeps it below them
         independent = [set(c["modules"]) for c in contracts.values() if c["type"] == "independence"]
         if found and not any(found <= group for group in independent):
             gaps.append(
@@ -118,7 +124,11 @@ def test_contract_gaps_names_a_new_core_package_and_services(tmp_path: Path) -> 
     for pkg in ("alignadv/predictor", "services/generator", "services/evaluator"):
         (tmp_path / pkg).mkdir(parents=True)
         (tmp_path / pkg / "__init__.py").write_text("")
-    assert contract_gaps(tmp_path, _config()) == [
+    config = _config()
+    linter = config["tool"]["importlinter"]
+    linter["root_packages"] = [p for p in linter["root_packages"] if p != "services"]
+    linter["contracts"] = [c for c in linter["contracts"] if not c["id"].startswith("services")]
+    assert contract_gaps(tmp_path, config) == [
         "alignadv/predictor exists: replace 'alignadv.predictor.**' by 'alignadv.predictor' in the "
         "no-service-frameworks contract (pyproject.toml)",
         "services/ exists: add 'services' to [tool.importlinter] root_packages (pyproject.toml)",

@@ -1,0 +1,1 @@
+"""What the services share: settings, the FastAPI app factory, HTTP clients, the evaluator-pool protocol."""

@@ -1,0 +1,1 @@
+"""The coordinator service (see services/__init__.py)."""

@@ -1,0 +1,1 @@
+"""The generator service (see services/__init__.py)."""

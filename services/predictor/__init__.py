@@ -1,0 +1,1 @@
+"""The predictor service (see services/__init__.py)."""
