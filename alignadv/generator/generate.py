@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -36,6 +36,8 @@ from alignadv.generator.selection import Choice, collision_probabilities, poses,
 from alignadv.scenario.types import AdversarialVariant, Scenario
 
 Mode = Literal["replay", "vanilla", "solvable"]
+Evaluator = Callable[[Sequence[Scenario], Sequence[Sequence[AdversarialVariant]]], ExpertVerdicts]
+"""Who judges the candidates: `expert.evaluate` in process (default), or e.g. the evaluator pool's client."""
 MODES: tuple[Mode, ...] = ("replay", "vanilla", "solvable")
 EGO_HALF = (4.515 / 2, 1.852 / 2)
 """Half (length, width) of the ego box the score checks against (MetaDrive's DefaultVehicle)."""
@@ -82,8 +84,12 @@ def generate(
     priors: Mapping[str, NDArray[np.floating]] | None = None,
     id_prefix: str = "adv",
     generator_version: str = "",
+    evaluator: Evaluator = evaluate,
 ) -> list[Generated]:
-    """One `Generated` per scenario (module docstring); raises GenerationError for a scenario without adversary."""
+    """One `Generated` per scenario (module docstring); raises GenerationError for a scenario without adversary.
+
+    `evaluator(scenarios, candidates)` gives the verdicts [B, K] in solvable mode (the in-process experts by
+    default; the generator server passes the evaluator pool's client)."""
     if mode not in MODES:
         raise GenerationError(f"unknown mode '{mode}' (modes: {', '.join(MODES)})")
     k = k or model.cfg.k
@@ -110,7 +116,7 @@ def generate(
         cands.append([variant_from_future(s, a, world[i, j], f"{s.id}.{id_prefix}{j:02d}",
                                           generator_version=generator_version) for j in range(k)])  # fmt: skip
     t3 = time.perf_counter()
-    verdicts = evaluate(scenarios, cands) if mode == "solvable" else None
+    verdicts = evaluator(scenarios, cands) if mode == "solvable" else None
     t4 = time.perf_counter()
     for i, (s, a) in enumerate(zip(scenarios, agents, strict=True)):
         prior = np.asarray(priors[s.id], np.float64) if priors and s.id in priors else logged_prior(s, cfg.future)
