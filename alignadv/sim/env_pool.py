@@ -20,12 +20,13 @@ from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from alignadv.errors import DatasetError, ScenarioValidationError
-from alignadv.scenario.types import Scenario
+from alignadv.scenario.types import AdversarialVariant, Scenario, apply_variant
 from alignadv.sim.batch import RowCache, ScenarioBatch
 from alignadv.sim.config import SimConfig
 from alignadv.sim.observation import ObsCache, Observer
@@ -181,9 +182,63 @@ class ScenarioPool:
             else None
         )
 
+        self._showing: dict[int, AdversarialVariant] = {}
+        self._logged: dict[int, tuple[NDArray[Any], ...]] = {}
+        """Row -> its base's agent logs (xy, heading, vel, valid), saved before the row first shows a variant."""
+
     @property
     def obs_dim(self) -> int:
         return self.observer.dim if self.observer is not None else 0
+
+    def showing(self, row: int) -> AdversarialVariant | None:
+        """The adversarial variant batch row `row` plays now (None: its base scenario as logged)."""
+        return self._showing.get(int(row))
+
+    def show(self, row: int, variant: AdversarialVariant | None) -> None:
+        """Make batch row `row` play `variant` of its base scenario (None: the base as logged again).
+
+        A variant differs from its base only in the adversary's future (`apply_variant`), so only that row's
+        background-agent logs (positions, headings, velocities, validity, valid counts) and the lidar shapes of
+        the agents are rewritten, in place: the map, route and observation context stay. Call it only for a row
+        no sub-environment is playing (the env checks); the result equals a batch built from the applied
+        variant (tested). Raises ScenarioValidationError when the variant does not belong to the row's base."""
+        row = int(row)
+        base = self.scenarios[row]
+        if variant is not None and variant.base_id != base.id:
+            raise ScenarioValidationError("variant.base_id", f"'{variant.base_id}' is not row {row}'s base '{base.id}'")
+        current = self._showing.get(row)
+        if (current.id if current is not None else None) == (variant.id if variant is not None else None):
+            return
+        b = self.batch
+        arrays = (b.agent_xy, b.agent_heading, b.agent_vel, b.agent_valid)
+        if row not in self._logged:
+            self._logged[row] = tuple(np.array(a[row]) for a in arrays)
+        logged = self._logged[row]
+        if variant is None:
+            rows_data: tuple[NDArray[Any], ...] = logged
+        else:
+            applied = apply_variant(base, variant).agents
+            n = int((b.agent_index[row] >= 0).sum())
+            idx = b.agent_index[row, :n]
+            t = base.num_frames
+            rows_data = tuple(np.array(x) for x in logged)
+            sources = (applied.position, applied.heading, applied.velocity, applied.valid)
+            for out, src in zip(rows_data, sources, strict=True):
+                out[:t, :n] = np.swapaxes(src[idx], 0, 1)
+        for a, new in zip(arrays, rows_data, strict=True):
+            a.setflags(write=True)
+            a[row] = new
+            a.setflags(write=False)
+        counts = b.agent_valid_count
+        counts.setflags(write=True)
+        counts[row] = b.agent_valid[row].sum(axis=0, dtype=np.int32)
+        counts.setflags(write=False)
+        if variant is None:
+            self._showing.pop(row, None)
+        else:
+            self._showing[row] = variant
+        if self.observer is not None:
+            self.observer.refresh_row(b, row, self.sim_config)
 
     def row_of(self, ids: Sequence[str]) -> NDArray[np.int32]:
         try:

@@ -56,7 +56,7 @@ from alignadv.sim.env_checks import (
 from alignadv.sim.env_pool import ScenarioPool, resolve_observation, resolve_scenarios
 from alignadv.sim.metrics import episode_metrics
 from alignadv.sim.observation.config import ObservationConfig
-from alignadv.sim.sampler import FixedSampler, ScenarioSampler, make_sampler
+from alignadv.sim.sampler import EpisodeRecord, FixedSampler, ScenarioSampler, make_sampler
 from alignadv.sim.state import SimState, StepInfo
 
 ENV_ID = "AlignADV-Scenario-v0"
@@ -227,6 +227,8 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
         self._recent: deque[tuple[bool, float]] = deque(maxlen=RECENT_EPISODES)
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._ended = np.zeros(num_envs, dtype=bool)  # DISABLED mode: ended and not yet reset
+        self._playing = np.array([""] * num_envs, dtype=object)  # scenario or variant id per sub-environment
+        self._rollouts: list[dict[str, list[Any]]] = [{} for _ in range(num_envs)]
 
     @property
     def state(self) -> SimState | None:
@@ -241,9 +243,39 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
         return {"episodes": float(len(crash)), "crash_rate": float(crash.mean()), "rc": float(rc.mean())}
 
     def _draw(self, env_index: NDArray[np.int64], ids: Any) -> NDArray[np.int32]:
+        """Rows for the resetting sub-environments `env_index`: the reset option's ids, else the sampler's.
+
+        An id the sampler hands out for an adversarial variant (`ScenarioSampler.variant_of`) plays on its base's
+        row, rewritten in place (`ScenarioPool.show`) when no other sub-environment is on that row; when one is
+        (it plays the base or another variant of it), this one plays what the row shows and the sampler is told
+        (`played`)."""
         if ids is not None:
-            return self.pool.row_of(check_ids(ids, len(env_index), self.pool.row_index))
-        return self.pool.row_of(self._sampler.sample(len(env_index), self.np_random, env_index))
+            wanted = check_ids(ids, len(env_index), self.pool.row_index)
+        else:
+            wanted = list(self._sampler.sample(len(env_index), self.np_random, env_index))
+        resetting = {int(j) for j in env_index}
+        busy: dict[int, str] = {}  # row -> what it plays for a sub-environment that keeps running or reset just now
+        if self._state is not None:
+            for i in range(self.num_envs):
+                if i not in resetting:
+                    busy[int(self._state.row[i])] = str(self._playing[i])
+        rows = np.empty(len(env_index), dtype=np.int32)
+        for k, (j, sid) in enumerate(zip(env_index, wanted, strict=True)):
+            variant = None if sid in self.pool.row_index else self._sampler.variant_of(sid)
+            base = variant.base_id if variant is not None else sid
+            row = int(self.pool.row_of([base])[0])
+            shown = self.pool.showing(row)
+            now = shown.id if shown is not None else self.pool.ids[row]
+            if now != sid:
+                if row in busy:
+                    self._sampler.played(sid, now)
+                    sid = now
+                else:
+                    self.pool.show(row, variant)
+            busy[row] = sid
+            rows[k] = row
+            self._playing[int(j)] = sid
+        return rows
 
     def reset(self, *, seed: int | list[int] | None = None, options: Info | None = None) -> tuple[Obs, Info]:
         """Reset all sub-environments, or those of `options["reset_mask"]` (bool[B]), optionally into
@@ -262,7 +294,9 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
             self._state = self._reset_rows(mask, opts.get("scenario_id"))
         self._autoreset &= ~mask
         self._ended &= ~mask
-        return self._observe(self._state), self._reset_info(mask)
+        obs = self._observe(self._state)
+        self._start_rollouts(mask, obs)
+        return obs, self._reset_info(mask)
 
     def _reset_rows(self, mask: NDArray[np.bool_], ids: Any = None) -> SimState:
         assert self._state is not None
@@ -273,8 +307,44 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
 
     def _reset_info(self, mask: NDArray[np.bool_]) -> dict[str, Any]:
         assert self._state is not None
-        ids = np.array([self.pool.ids[int(r)] for r in self._state.row], dtype=object)
-        return {"scenario_id": ids, "_scenario_id": mask.copy()}
+        return {"scenario_id": self._playing.copy(), "_scenario_id": mask.copy()}
+
+    # rollouts for samplers that want them (`ScenarioSampler.wants_rollouts`) ---------------------
+    def _start_rollouts(self, mask: NDArray[np.bool_], obs: Obs) -> None:
+        if not self._sampler.wants_rollouts:
+            return
+        assert self._state is not None
+        st = self._state
+        for j in np.flatnonzero(mask):
+            self._rollouts[j] = {"obs": [obs[j].copy()], "xy": [st.ego_xy[j].copy()], "heading": [float(st.heading[j])],
+                                 "ttc": [np.inf]}  # fmt: skip
+
+    def _record_step(self, stepped: NDArray[np.bool_], ended: NDArray[np.bool_], obs: Obs, state: SimState,
+                     info: StepInfo, infos: Info) -> None:  # fmt: skip
+        if not self._sampler.wants_rollouts:
+            return
+        done: list[EpisodeRecord] = []
+        metrics = infos["episode_metrics"]
+        for j in np.flatnonzero(stepped):
+            r = self._rollouts[j]
+            if not r:
+                continue
+            r["obs"].append(obs[j].copy())
+            r["xy"].append(state.ego_xy[j].copy())
+            r["heading"].append(float(state.heading[j]))
+            r["ttc"].append(float(info.ttc[j]))
+            if ended[j]:
+                sid = str(self._playing[j])
+                variant = self._sampler.variant_of(sid) if sid not in self.pool.row_index else None
+                done.append(EpisodeRecord(
+                    scenario_id=sid, base_id=variant.base_id if variant is not None else sid,
+                    metrics={k: np.asarray(v)[j].item() for k, v in metrics.items()},
+                    ego_xy=np.array(r["xy"], np.float32), ego_heading=np.array(r["heading"], np.float32),
+                    ttc=np.array(r["ttc"], np.float32), obs=np.stack(r["obs"]).astype(np.float32),
+                ))  # fmt: skip
+                self._rollouts[j] = {}
+        if done:
+            self._sampler.episodes_ended(done)
 
     def step(self, actions: Obs) -> tuple[Obs, NDArray[np.float32], NDArray[np.bool_], NDArray[np.bool_], Info]:
         """One 0.1 s step of all B sub-environments under `actions` float32[B, 2] (see the module docstring)."""
@@ -292,6 +362,8 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
         terminated, truncated = info.terminated.copy(), info.truncated.copy()
         ended = terminated | truncated
         infos = self._step_info(info, state, ended)
+        pending = np.zeros(self.num_envs, dtype=bool)
+        stepped_state = state
         if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._autoreset.any():
             pending = self._autoreset
             self._state = state
@@ -301,17 +373,20 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
             infos["_scenario_id"] = pending.copy()
         self._state = state
         obs = self._observe(state)
+        self._record_step(info.active & ~pending, ended, obs, stepped_state, info, infos)
+        self._start_rollouts(pending, obs)
         if self.autoreset_mode == AutoresetMode.SAME_STEP and ended.any():
             infos["final_obs"], infos["_final_obs"] = obs.copy(), ended.copy()
             infos["final_info"] = {"episode_metrics": infos["episode_metrics"], "_episode_metrics": ended.copy()}
             infos["_final_info"] = ended.copy()
             self._state = self._reset_rows(ended)
             obs = self._observe(self._state)
+            self._start_rollouts(ended, obs)
         elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
             self._autoreset = ended
         else:
             self._ended |= ended
-        infos["scenario_id"] = np.array([self.pool.ids[int(r)] for r in self._state.row], dtype=object)
+        infos["scenario_id"] = self._playing.copy()
         infos.setdefault("_scenario_id", np.zeros(self.num_envs, dtype=bool))
         return obs, reward, terminated, truncated, infos
 

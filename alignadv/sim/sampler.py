@@ -17,12 +17,14 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from alignadv.errors import AlignADVError
+from alignadv.scenario.types import AdversarialVariant
 
 
 class SamplerError(AlignADVError):
@@ -31,8 +33,34 @@ class SamplerError(AlignADVError):
     exit_code = 2
 
 
+@dataclass(frozen=True, eq=False)
+class EpisodeRecord:
+    """One finished episode, as the vector env hands it to `ScenarioSampler.episodes_ended`.
+
+    scenario_id: what was played (a pool scenario, or an adversarial variant's id); base_id its base;
+    metrics: `metrics.EpisodeMetrics` of the episode as plain values (crash, route_completion, success, ...);
+    ego_xy float32[T, 2] m and ego_heading float32[T] rad: the ego's poses from the reset on;
+    ttc float32[T] s: per-step time-to-collision (inf: none); obs float32[T, D]: the observations the policy
+    saw (the first is the reset observation). Only recorded for samplers with `wants_rollouts`."""
+
+    scenario_id: str
+    base_id: str
+    metrics: Mapping[str, Any]
+    ego_xy: NDArray[np.float32]
+    ego_heading: NDArray[np.float32]
+    ttc: NDArray[np.float32]
+    obs: NDArray[np.float32]
+
+
 class ScenarioSampler(ABC):
-    """Chooses scenario ids for resetting sub-environments."""
+    """Chooses scenario ids for resetting sub-environments.
+
+    A sampler may also hand out ids of adversarial variants of pool scenarios (a curriculum that perturbs
+    scenarios): `variant_of(id)` then returns the variant, and the vector env plays it on its base's row. A
+    sampler with `wants_rollouts` gets every finished episode (`episodes_ended`), e.g. to write outcomes back.
+    """
+
+    wants_rollouts: ClassVar[bool] = False
 
     def __init__(self) -> None:
         self._ids: tuple[str, ...] = ()
@@ -54,6 +82,16 @@ class ScenarioSampler(ABC):
     @abstractmethod
     def sample(self, n: int, rng: np.random.Generator, env_index: NDArray[np.int64] | None = None) -> list[str]:
         """n scenario ids for the sub-environments `env_index` (int64[n], None: 0..n-1) that reset now."""
+
+    def variant_of(self, scenario_id: str) -> AdversarialVariant | None:
+        """The adversarial variant an id returned by `sample` stands for (None: a scenario of the pool)."""
+        return None
+
+    def episodes_ended(self, episodes: Sequence[EpisodeRecord]) -> None:  # noqa: B027  (optional hook)
+        """Finished episodes (only called when `wants_rollouts`); must not block the step loop for long."""
+
+    def played(self, wanted: str, actual: str) -> None:  # noqa: B027  (optional hook)
+        """The env played `actual` instead of `wanted` (its row was busy with another variant of the base)."""
 
 
 class UniformSampler(ScenarioSampler):

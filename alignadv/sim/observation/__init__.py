@@ -180,6 +180,18 @@ class Observer:
     def dim(self) -> int:
         return self.cfg.dim
 
+    def refresh_row(self, batch: ScenarioBatch, row: int, sim_config: SimConfig) -> None:
+        """Recompute the lidar shapes of batch row `row` after its agent logs changed (`ScenarioPool.show`)."""
+        one = agent_shapes(
+            batch.agent_type[row : row + 1], batch.agent_size[row : row + 1], batch.valid[row : row + 1],
+            batch.position[row : row + 1], batch.heading[row : row + 1],
+            metadrive=self.cfg.metadrive_shapes, min_object_frames=sim_config.min_object_valid_frames,
+        )  # fmt: skip
+        for name in one.__dataclass_fields__:
+            getattr(self.shapes, name)[row] = getattr(one, name)[0]
+        self.shapes.__dict__.pop("_frozen_index", None)
+        self._rows, self._rows_shapes = None, None
+
     def _shapes_of(self, rows: NDArray[np.integer]) -> AgentShapes:
         """The lidar shapes of `rows` (cached: rows only change when sub-environments reset)."""
         if self._rows is None or len(self._rows) != len(rows) or not np.array_equal(self._rows, rows):

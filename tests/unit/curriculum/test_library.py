@@ -3,9 +3,8 @@ redis-server process, one key prefix per test)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import itertools
+from collections.abc import Callable
 
 import numpy as np
 import pytest
