@@ -128,6 +128,9 @@ def test_contract_gaps_names_a_new_core_package_and_services(tmp_path: Path) -> 
     linter = config["tool"]["importlinter"]
     linter["root_packages"] = [p for p in linter["root_packages"] if p != "services"]
     linter["contracts"] = [c for c in linter["contracts"] if not c["id"].startswith("services")]
+    frameworks = next(c for c in linter["contracts"] if c["id"] == "no-service-frameworks")
+    frameworks["source_modules"] = [m for m in frameworks["source_modules"] if m != "alignadv.predictor"]
+    frameworks["source_modules"].append("alignadv.predictor.**")  # the wildcard alone, as before the package
     assert contract_gaps(tmp_path, config) == [
         "alignadv/predictor exists: replace 'alignadv.predictor.**' by 'alignadv.predictor' in the "
         "no-service-frameworks contract (pyproject.toml)",
