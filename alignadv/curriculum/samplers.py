@@ -161,3 +161,25 @@ def make_curriculum_sampler(name: str, library: ScenarioLibrary, split: str, **k
     except KeyError:
         raise SamplerError(f"unknown curriculum sampler '{name}' (known: {', '.join(SAMPLERS)})") from None
     return cls(library, split, **kwargs)
+
+
+def normalised_capability_weights(p_hat: Mapping[str, float]) -> dict[str, float]:
+    """W = 1 − p̂ normalised to sum 1 (what the coordinator publishes); all-solved libraries weigh uniformly."""
+    w = capability_weights(p_hat)
+    total = sum(w.values())
+    if total <= 0:
+        return {sid: 1.0 / len(w) for sid in w} if w else {}
+    return {sid: x / total for sid, x in w.items()}
+
+
+def weight_stats(weights: Mapping[str, float]) -> dict[str, float]:
+    """Entropy of the sampling distribution (nats, and normalised by log n: 1 = uniform), its size and extremes."""
+    w = np.array([float(x) for x in weights.values()], np.float64)
+    n = len(w)
+    if n == 0 or w.sum() <= 0:
+        return {"n": float(n), "entropy": 0.0, "entropy_norm": 0.0, "max": 0.0, "min": 0.0}
+    p = w / w.sum()
+    nz = p[p > 0]
+    h = float(-(nz * np.log(nz)).sum())
+    return {"n": float(n), "entropy": h, "entropy_norm": h / np.log(n) if n > 1 else 1.0, "max": float(p.max()),
+            "min": float(p.min())}  # fmt: skip

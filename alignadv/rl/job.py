@@ -43,7 +43,7 @@ from alignadv.errors import RunDirError
 from alignadv.rl.config import TD3Hyperparams
 from alignadv.rl.config_schema import check_inputs, read_job_document, set_fields
 from alignadv.rl.curve import Curve
-from alignadv.rl.env_adapter import EnvSpec
+from alignadv.rl.env_adapter import EnvSpec, SamplerHook
 from alignadv.rl.evaluate import evaluate_policy
 
 TUPLE_FIELDS = ("actor_hiddens", "critic_hiddens")
@@ -204,16 +204,21 @@ def check_run_dir(job: JobConfig, resume: bool) -> None:
         )
 
 
-def build_config(job: JobConfig) -> Any:
-    """The RLlib TD3Config of a job (CAT hyperparameters from `job.td3`, our batched env)."""
+def build_config(job: JobConfig, sampler: SamplerHook = None) -> Any:
+    """The RLlib TD3Config of a job (CAT hyperparameters from `job.td3`, our batched env; `sampler` its reset
+    hook, e.g. the learner service's closed-loop sampler factory; None: uniform over the split)."""
     from alignadv.rl.env_adapter import configure_env
     from alignadv.rl.td3 import TD3Config
 
-    return configure_env(TD3Config.from_hyperparams(job.td3), job.env, job.num_envs)
+    return configure_env(TD3Config.from_hyperparams(job.td3), job.env, job.num_envs, sampler)
 
 
-def run_job(job: JobConfig, *, resume: bool = False, progress: JobProgress | None = None) -> dict[str, Any]:
+def run_job(
+    job: JobConfig, *, resume: bool = False, progress: JobProgress | None = None, sampler: SamplerHook = None
+) -> dict[str, Any]:
     """Train (or resume) `job` to `job.td3.total_steps` env steps; returns the final summary (module docstring).
+
+    `sampler` is the env's scenario sampler hook (`env_adapter.SamplerHook`; None: uniform over the split).
 
     Library logs (Ray, RLlib, MLflow, warnings) go to `run_dir/train.log` while it runs.
     """
@@ -229,10 +234,10 @@ def run_job(job: JobConfig, *, resume: bool = False, progress: JobProgress | Non
     run_dir = Path(job.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     with library_logs_to(run_dir / LOG_FILE):
-        return _run(job, resume, report)
+        return _run(job, resume, report, sampler)
 
 
-def _run(job: JobConfig, resume: bool, report: JobProgress) -> dict[str, Any]:
+def _run(job: JobConfig, resume: bool, report: JobProgress, sampler: SamplerHook = None) -> dict[str, Any]:
     from alignadv.rl import resume_point
     from alignadv.rl.mlflow_tracking import Tracker
     from alignadv.rl.train import env_stats, init_ray, train
@@ -240,7 +245,7 @@ def _run(job: JobConfig, resume: bool, report: JobProgress) -> dict[str, Any]:
     started = time.perf_counter()
     run_dir = Path(job.run_dir)
     ray_s = init_ray(num_cpus=2)
-    algo, source, curve_dir = resume_point.build(build_config(job), job, resume=resume, log=report.note)
+    algo, source, curve_dir = resume_point.build(build_config(job, sampler), job, resume=resume, log=report.note)
     report.note(f"ray {ray_s:.1f} s; starting at {algo.env_steps} env steps ({source}); logs: {run_dir / LOG_FILE}")
     tracker = Tracker(run_dir, tracking_uri=job.tracking_uri, experiment=job.experiment, params=job.to_dict())
     curve = Curve.resume(curve_dir, upto=algo.env_steps, config=job.to_dict())
@@ -325,6 +330,7 @@ class Evaluator:
         row = {"env_steps": step, **report.summary, "eval_s": report.seconds, "time": time.time()}
         self.curve.add_eval(row)
         self.tracker.log_metrics(report.summary, step=step, prefix="eval/")
+        self.tracker.log_artifact(bundle, f"checkpoints/step_{step:08d}")  # the policy at every evaluation
         for path in self.curve.save(self.run_dir, latest_rows=report.rows):
             self.tracker.log_artifact(path, "curve")
         point = resume_point.save(algo, self.run_dir / resume_point.DIRNAME, self.job)

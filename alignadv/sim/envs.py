@@ -402,6 +402,10 @@ class AlignADVVectorEnv(_PoolEnvMixin, VectorEnv[NDArray[np.float32], NDArray[np
             self._recent.append((bool(m.crash[i]), float(m.route_completion[i])))
         return out
 
+    def close_extras(self, **kwargs: Any) -> None:
+        """gymnasium's `close()` hook: close the sampler (a closed-loop sampler flushes its writes)."""
+        self._sampler.close()
+
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:  # type: ignore[override]
         """One RGB frame (uint8[H, W, 3], ego-following view) per sub-environment, with
         `render_mode="rgb_array"` (gymnasium's vector render API); None otherwise."""

@@ -93,6 +93,9 @@ class ScenarioSampler(ABC):
     def played(self, wanted: str, actual: str) -> None:  # noqa: B027  (optional hook)
         """The env played `actual` instead of `wanted` (its row was busy with another variant of the base)."""
 
+    def close(self) -> None:  # noqa: B027  (optional hook)
+        """Release what the sampler holds (threads, connections); the env calls it from `close()`."""
+
 
 class UniformSampler(ScenarioSampler):
     """Every scenario of the pool with equal probability (independent draws)."""
