@@ -35,13 +35,14 @@ class Route:
     """The lanes an agent follows, in order; stations `u` run on continuously across them.
 
     lanes:     indices into `Network.lanes`.
-    movement:  "lane" (corridor), "ramp", "straight", "left", "right", "walk".
+    movement:  "lane" (corridor), "ramp", "straight", "left", "right", "u_turn", "walk".
     rank:      priority at conflict zones: the higher rank goes first (equal: first to arrive).
     pedestrian: driven by pedestrians (walking speed, crosswalk signals) instead of vehicles.
     signal:    index of the `SignalHead` controlling the route's stop line, or -1.
     stop_sign: the route must come to a full stop at `stop_u` before entering the junction.
     stop_u:    station (metres, route `u`) of the stop line; NaN if none.
     end_u:     station of a hard lane end (an acceleration lane that runs out); NaN if none.
+    via:       "slip_lane" for a right turn by a slip lane, else "".
     """
 
     lanes: tuple[int, ...]
@@ -52,6 +53,7 @@ class Route:
     stop_sign: bool = False
     stop_u: float = float("nan")
     end_u: float = float("nan")
+    via: str = ""
 
 
 @dataclass(frozen=True)

@@ -5,8 +5,10 @@ meet wide arterials; half the junctions are skewed (the roads cross at 60-120 de
 within a few degrees of square, and in some road A bends by 10-25 degrees as it crosses. Two signal
 groups (road A, road B) alternate with green 12-30 s, yellow 3-4 s and all-red 1.5-2.5 s; left turns
 are permissive (they yield to oncoming straight and right-turning traffic in the conflict zones) and
-walkers cross with the parallel green. Optional curb parking and lots. The SDC starts on arm 0
-approaching, standing at the stop line or pulling away (`sdc_start.py`). Draws from the generator;
+walkers cross with the parallel green. Optional curb parking and lots. A third of the junctions
+without curb parking have 1-4 slip lanes (free right turns beside an island, `slip_lanes.py`). The SDC
+starts on arm 0 approaching, standing at the stop line or pulling away (`sdc_start.py`); in about one
+intersection in seven it drives the U-turn of its arm. Draws from the generator;
 never simulates.
 """
 
@@ -19,6 +21,7 @@ from alignadv.scenario.synth.families.junction import junction_spec
 from alignadv.scenario.synth.families.junction_furniture import add_crosswalk, add_curbs, add_lots, add_parking
 from alignadv.scenario.synth.families.junction_lanes import add_arm_lanes, add_movements, add_u_turns
 from alignadv.scenario.synth.families.sdc_start import add_sdc_choices, draw_mode
+from alignadv.scenario.synth.families.slip_lanes import draw_slips
 from alignadv.scenario.synth.network import Network, SignalHead, SignalPlan
 
 LANES: tuple[tuple[int, ...], tuple[float, ...]] = ((1, 2, 3, 4), (0.3, 0.35, 0.25, 0.1))
@@ -35,6 +38,12 @@ BEND_DEG: tuple[float, float] = (10.0, 25.0)
 """Degrees (either way) of such a bend: the straight movement then turns that much."""
 U_TURN_SHARE: float = 0.35
 """Probability that an arm's map has a U-turn connector (about 5 % of the connectors, as in WOMD maps)."""
+SDC_U_TURN_SHARE: float = 0.16
+"""Share of intersections whose SDC drives the U-turn of its arm (about 6 % of all junction logs)."""
+SLIP_SHARE: float = 0.35
+"""Share of intersections (without curb parking) with slip lanes; each corner then gets one with SLIP_PER_CORNER."""
+SLIP_PER_CORNER: float = 0.45
+"""Probability that an eligible corner of such a junction gets a slip lane (at least one does: 1-4 per junction)."""
 RATE: tuple[float, float] = (0.06, 0.2)
 """Vehicles per second per lane entering each arm."""
 QUIET_RATE: tuple[float, float] = (0.04, 0.14)
@@ -62,7 +71,8 @@ def build(rng: np.random.Generator) -> Network:
         crosswalk=float(rng.uniform(3.0, 4.0)), parking=bool(rng.random() < 0.4), corner=float(rng.uniform(5.0, 12.0)),
     )  # fmt: skip
     net = Network(family="intersection")
-    arms = add_arm_lanes(net, spec)
+    slips = draw_slips(rng, spec, SLIP_SHARE, SLIP_PER_CORNER)
+    arms = add_arm_lanes(net, spec, slips)
     signal_of = {}
     for k in range(4):
         for j in range(spec.lanes[k]):
@@ -76,22 +86,24 @@ def build(rng: np.random.Generator) -> Network:
     # an SDC standing at the stop line meets lighter traffic (else a left turn rarely gets a gap in the log)
     rate = float(rng.uniform(*(QUIET_RATE if mode != "approach" else RATE)))
     trucks = float(rng.uniform(0.0, 0.08)) * truck_factor(spec.width)
-    by_arm = add_movements(net, spec, arms, signal_of, set(), {}, rate, trucks)
-    add_u_turns(net, rng, spec, arms, U_TURN_SHARE)
+    by_arm = add_movements(net, spec, arms, signal_of, set(), {}, rate, trucks, slips)
+    u_turn = rng.random() < SDC_U_TURN_SHARE
+    u_routes = add_u_turns(net, rng, spec, arms, U_TURN_SHARE, {0: signal_of[(0, 0)]} if u_turn else None)
     ped_rate = float(rng.uniform(0.0, 0.04))
     for k in range(4):  # a crosswalk across arm k walks with the perpendicular (parallel-moving) group
-        add_crosswalk(net, spec, k, ped_rate, signal=signal_of[((k + 1) % 4, 0)])
-    add_curbs(net, spec)
+        add_crosswalk(net, spec, k, ped_rate, signal_of[((k + 1) % 4, 0)], slips)
+    add_curbs(net, spec, slips)
     if spec.parking:
         add_parking(net, rng, spec, float(rng.uniform(0.3, 0.9)))
-    add_lots(net, rng, spec, int(rng.choice([0, 1, 2, 3], p=[0.3, 0.35, 0.25, 0.1])), float(rng.uniform(0.3, 0.9)))
-    add_sdc_choices(net, rng, by_arm[0], mode, spec.limit)
+    add_lots(net, rng, spec, int(rng.choice([0, 1, 2, 3], p=[0.3, 0.35, 0.25, 0.1])), float(rng.uniform(0.3, 0.9)),
+             slips)  # fmt: skip
+    add_sdc_choices(net, rng, by_arm[0] + list(u_routes.values()), mode, spec.limit)
     if mode == "approach" and rng.random() < SDC_GREEN_SHARE:
         net.sdc_release_s = float(rng.uniform(-3.0, 3.0))  # its light turns green around the log start
     net.metadata.update({
         "lanes_per_direction": f"{la}/{lb}", "speed_limit_mps": f"{spec.limit:.1f}", "control": "signal",
         "green_s": f"{green[0]:.0f}/{green[1]:.0f}", "demand_veh_per_s_lane": f"{rate:.3f}",
         "crossing_angle_deg": f"{np.degrees(alpha):.0f}", "bend_deg": f"{np.degrees(bend):.0f}",
-        "lane_width_m": f"{spec.width:.2f}",
+        "lane_width_m": f"{spec.width:.2f}", "slip_lanes": str(len(slips)),
     })  # fmt: skip
     return net
