@@ -34,7 +34,7 @@ from alignadv.scenario.synth.traffic import SimLog
 from alignadv.scenario.synth.workers import die_with_parent
 from alignadv.scenario.types import DT, Scenario
 
-GENERATOR_VERSION = "alignadv-synth-2"
+GENERATOR_VERSION = "alignadv-synth-3"
 """Written into every scenario's metadata; bump when the synthesis changes what a seed produces."""
 
 
@@ -117,7 +117,8 @@ def finish(d: Draft, log: SimLog, cfg: SynthConfig) -> tuple[Scenario, QualityRe
         size = size[keep]
     meta = {
         "road_family": d.family, "generator": GENERATOR_VERSION, "seed": str(cfg.seed), "index": str(d.index),
-        "attempt": str(d.attempt), "sdc_route_movement": net.routes[d.sdc_route].movement, **net.metadata,
+        "attempt": str(d.attempt), "sdc_route_movement": net.routes[d.sdc_route].movement,
+        **({"sdc_route_via": net.routes[d.sdc_route].via} if net.routes[d.sdc_route].via else {}), **net.metadata,
     }  # fmt: skip
     sid = scenario_id(cfg.seed, d.index, d.family)
     s = build_scenario(sid, net, d.job.tab, d.job.lay, log, size, rng, cfg.history_frames, cfg.sensor_range_m, meta)

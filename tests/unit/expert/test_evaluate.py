@@ -85,10 +85,10 @@ def test_unperturbed_candidate_zero_is_the_log() -> None:
 
 
 def test_search_expert_solves_a_pair_the_rule_expert_fails() -> None:
-    """The unperturbed log of scenario 1 of synthesize(12, seed=0) (candidate 0 of seed 3; synth-2: the SDC stands
-    at the stop line of an intersection): the rule expert pulls away into crossing traffic and collides, a plan of
-    the search expert gets through, so the ensemble verdict is solvable."""
-    s = synthesize(12, seed=0)[1]
+    """The unperturbed log of scenario 9 of synthesize(40, seed=0) (candidate 0 of seed 3; synth-3: the SDC stands
+    at the stop line of an intersection and goes straight): the rule expert pulls away into crossing traffic and
+    collides, a plan of the search expert gets through, so the ensemble verdict is solvable."""
+    s = synthesize(40, seed=0, workers=2)[9]
     cand = perturbed_candidates(s, 8, seed=3)[0]
     v = evaluate([s], [[cand]])
     rule, search = v.by_expert["rule"], v.by_expert["search"]
