@@ -23,6 +23,7 @@ from alignadv.cli import expert as _expert
 from alignadv.cli import generator as _generator
 from alignadv.cli import render as _render
 from alignadv.cli import rl as _rl
+from alignadv.cli import up as _up
 from alignadv.errors import AlignADVError
 
 _option_type = typer.core.TyperOption.display_type_rich
@@ -77,6 +78,7 @@ app.command("render")(_render.render)
 _expert.register(app)
 _generator.register(app)
 _rl.register(app)
+_up.register(app)
 
 
 def _one_line(text: str) -> str:

@@ -27,6 +27,7 @@ from alignadv.curriculum.samplers import SAMPLERS
 from alignadv.curriculum.trigger import TriggerSchedule
 from alignadv.errors import AlignADVError
 from alignadv.rl.job import JobConfig, LineProgress, run_job
+from alignadv.settings import resolve_path
 from services.common.heartbeat import Heartbeat
 from services.learner.hook import make_sampler
 
@@ -52,9 +53,9 @@ class LibraryProgress(LineProgress):
 
 @app.command()
 def main(
-    config: Annotated[Path, typer.Option(help="TD3 job config (alignadv train's format)")] = Path(
-        "configs/td3_log_replay.yaml"
-    ),
+    config: Annotated[
+        Path, typer.Option(help="TD3 job config (alignadv train's format; relative: cwd, else checkout)")
+    ] = Path("configs/td3_log_replay.yaml"),
     run_dir: Annotated[Path, typer.Option(help="where the run writes (checkpoints, curve, bundle, logs)")] = Path(
         "runs/learner"
     ),
@@ -82,7 +83,7 @@ def main(
     if not redis_url:
         raise typer.BadParameter("set REDIS_URL or pass --redis-url (alignadv up does)", param_hint="--redis-url")
     try:
-        job = JobConfig.load(config, overrides or [], steps=steps, seed=seed, run_dir=run_dir)
+        job = JobConfig.load(resolve_path(config), overrides or [], steps=steps, seed=seed, run_dir=run_dir)
         if tracking_uri:
             job = dataclasses.replace(job, tracking_uri=tracking_uri)
         library = RedisLibrary.from_url(redis_url, prefix=prefix)

@@ -8,6 +8,7 @@ so and still finish), once on the real ScenarioNet files where they are present.
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -33,7 +34,7 @@ def _demo(tmp_path: Path, scenarionet_dir: Path, *args: str) -> subprocess.Compl
         env=env,
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=900,
         check=False,
     )
     assert out.returncode == 0, f"demo exited {out.returncode}: {out.stderr[-2000:]}"
@@ -50,6 +51,17 @@ def _check_renders(render: Path, ids: list[str], gif_id: str) -> None:
         assert gif.n_frames > 10
 
 
+def _check_closed_loop(folder: Path, stderr: str) -> None:
+    """The closed loop ran through the real services: its summary, every service's log, an MLflow store."""
+    m = re.search(r"closed loop:\s+(\d+) env steps, (\d+) episodes \((\d+) on adversarial variants\)", stderr)
+    assert m and int(m[1]) >= 1500 and int(m[2]) >= 1, stderr[-2000:]
+    m = re.search(r"variants generated (\d+), evicted (\d+), weight versions (\d+)", stderr)
+    assert m and int(m[1]) >= 1 and int(m[3]) >= 1, stderr[-2000:]
+    logs = {p.stem for p in (folder / "logs").glob("*.log")}
+    assert {"redis", "mlflow", "evaluator-0", "evaluator-1", "generator", "predictor", "coordinator", "learner"} <= logs
+    assert (folder / "mlflow" / "mlflow.db").is_file() and f"MLFLOW_STORE={folder / 'mlflow'}" in stderr
+
+
 def _check_generation(folder: Path, stderr: str, ids: set[str]) -> None:
     """The recorded generator perturbed up to 3 scenarios: one PNG each, each named in the summary."""
     pngs = sorted(folder.glob("*.png"))
@@ -61,7 +73,8 @@ def _check_generation(folder: Path, stderr: str, ids: set[str]) -> None:
 
 
 def test_demo_on_synthesised_scenarios_when_real_data_is_absent(tmp_path: Path) -> None:
-    out = _demo(tmp_path, tmp_path / "no-such-folder", "--synth-n", "4", "--gifs", "1")
+    out = _demo(tmp_path, tmp_path / "no-such-folder", "--synth-n", "4", "--gifs", "1", "--closed-loop-steps", "1500",
+                "--closed-loop-every", "500")  # fmt: skip
     assert f"Real ScenarioNet data not found at {tmp_path / 'no-such-folder'}" in out.stderr
     assert "using synthesised scenarios instead" in out.stderr
     demo = tmp_path / "runs" / "demo"
@@ -72,12 +85,13 @@ def test_demo_on_synthesised_scenarios_when_real_data_is_absent(tmp_path: Path) 
     assert all(i in out.stdout for i in SYNTH_IDS), "the summary table lists every scenario"
     _check_renders(demo / "render", SYNTH_IDS, gif_id=SYNTH_IDS[0])
     _check_generation(demo / "generate", out.stderr, set(SYNTH_IDS))
+    _check_closed_loop(demo / "closed_loop", out.stderr)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"], "the demo wrote outside its runs dir"
 
 
 @pytest.mark.realdata
 def test_demo_on_the_real_scenarios(tmp_path: Path, real_data_dir: Path, real_files: list[Path]) -> None:
-    out = _demo(tmp_path, real_data_dir, "--gifs", "1")
+    out = _demo(tmp_path, real_data_dir, "--gifs", "1", "--closed-loop-steps", "0")  # the loop: the test above
     assert f"data used:      real ScenarioNet scenarios from {real_data_dir}" in out.stderr
     demo = tmp_path / "runs" / "demo"
     ids = read_manifest(demo / "dataset").ids
