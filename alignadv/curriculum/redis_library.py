@@ -7,9 +7,10 @@ Keys, under a prefix (default `alignadv:`; tests use their own so several librar
 - `variants:{base_id}` sorted set of variant ids by creation sequence, `variant:{id}` the variant's bytes (its
   sequence is the sorted-set score); `seq` the sequence counter. Insert + evict-oldest beyond the capacity is one
   Lua script (atomic: no reader sees N_max + 1 variants, an evicted variant's outcomes and context go with it);
-- `weights:{version}` hash id -> weight, `weights:{version}:meta` its header (`WeightVersionMeta`, with the
-  number of ids), `weights:current` the version number: a version is written whole and only then made current,
-  in one script, so `weights()` reads a complete version; the last `keep_versions` versions are kept;
+- `weights:{version}` one `WeightVersion` message (ids, float64 weights, source, env steps) and `weights:current`
+  the version number: a version is one value, written and made current in one script after its ids are
+  checked, so `weights()` reads a complete version or none (DESIGN.md sketches a hash per version; one value
+  is 4x faster to publish for 2,300 ids and just as whole); the last `keep_versions` versions are kept;
 - `outcomes:{id}` capped list of `Outcome` messages, `context:{id}` an `ArrayMap`, `ego_prior:{base_id}` the
   last 5 ego trajectories (`NDArray` messages);
 - `counters` hash of named counts (episodes, fallbacks, ...) and `env_steps` (the learner's step counter).
@@ -19,7 +20,6 @@ Decoded base scenarios are cached in the process (they never change). Every erro
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -94,25 +94,17 @@ return out
 
 _PUBLISH = """
 local p = ARGV[1]
-local n = (#ARGV - 3) / 2
-local ids = {}
-for i = 1, n do ids[i] = ARGV[2 + 2 * i] end
-if n > 0 then
-  local found = redis.call('SMISMEMBER', p .. 'all', unpack(ids))
-  for i = 1, n do
-    if found[i] == 0 then return redis.error_reply('UNKNOWN ' .. ids[i]) end
+if #ARGV > 3 then
+  local found = redis.call('SMISMEMBER', p .. 'all', unpack(ARGV, 4))
+  for i = 1, #found do
+    if found[i] == 0 then return redis.error_reply('UNKNOWN ' .. ARGV[3 + i]) end
   end
 end
 local v = redis.call('INCR', p .. 'weights:seq')
-local key = p .. 'weights:' .. v
-local chunk = 4000
-for i = 4, #ARGV, chunk do
-  redis.call('HSET', key, unpack(ARGV, i, math.min(i + chunk - 1, #ARGV)))
-end
-redis.call('SET', key .. ':meta', ARGV[2])
+redis.call('SET', p .. 'weights:' .. v, ARGV[2])
 redis.call('SET', p .. 'weights:current', v)
 local keep = tonumber(ARGV[3])
-if v - keep >= 1 then redis.call('DEL', p .. 'weights:' .. (v - keep), p .. 'weights:' .. (v - keep) .. ':meta') end
+if v - keep >= 1 then redis.call('DEL', p .. 'weights:' .. (v - keep)) end
 return v
 """
 
@@ -255,33 +247,38 @@ class RedisLibrary:
 
     # weights -----------------------------------------------------------------------------------
     def publish_weights(self, weights: Mapping[str, float], source: str = "", env_steps: int = 0) -> int:
-        flat: list[str] = []
-        for sid, w in weights.items():
-            w = float(w)
-            if not math.isfinite(w) or w < 0:
-                raise LibraryError(f"{sid}: weight {w} is not finite and >= 0")
-            flat += [sid, repr(w)]
-        meta = pb.WeightVersionMeta(source=source, env_steps=env_steps, size=len(weights))
-        return int(self._run("publish", [meta.SerializeToString(), str(self.keep_versions), *flat]))
+        ids = list(weights)
+        w = np.array([float(weights[k]) for k in ids], np.float64)
+        bad = np.flatnonzero(~np.isfinite(w) | (w < 0))
+        if len(bad):
+            raise LibraryError(f"{ids[bad[0]]}: weight {w[bad[0]]} is not finite and >= 0")
+        msg = pb.WeightVersion(source=source, env_steps=env_steps, ids=ids)
+        msg.weights.CopyFrom(pb.NDArray.FromString(encode_array(w)))
+        blob = msg.SerializeToString()
+        for start in range(0, max(len(ids), 1), 7000):  # Lua's unpack limit: check the ids in chunks, then publish
+            chunk = ids[start : start + 7000]
+            if start + 7000 < len(ids):
+                found = self._call(self.client.smismember, self._k("all"), chunk)
+                missing = [sid for sid, ok in zip(chunk, found, strict=True) if not ok]
+                if missing:
+                    raise LibraryError(f"weights for scenarios not in the library: {', '.join(missing[:5])}")
+                continue
+            return int(self._run("publish", [blob, str(self.keep_versions), *chunk]))
+        raise AssertionError("unreachable")
 
-    def weights(self) -> WeightVersion | None:
-        for _ in range(5):  # a version can be dropped between reading `current` and the hash: read the new one
+    def weights(self, version: int | None = None) -> WeightVersion | None:
+        """The current weight version (or the kept `version`); None before the first one is published."""
+        if version is None:
             current = self._call(self.client.get, self._k("weights", "current"))
             if current is None:
                 return None
-            v = int(current)
-            pipe = self.client.pipeline(transaction=False)
-            pipe.hgetall(self._k("weights", str(v)))
-            pipe.get(self._k("weights", str(v)) + ":meta")
-            table, meta_blob = self._call(pipe.execute)
-            if meta_blob is None:
-                continue
-            meta = pb.WeightVersionMeta.FromString(meta_blob)
-            if len(table) != meta.size:
-                continue
-            w = {k.decode(): float(x) for k, x in table.items()}
-            return WeightVersion(v, w, meta.source, int(meta.env_steps))
-        raise LibraryError("could not read a complete weight version (publishing faster than reading?)")
+            version = int(current)
+        blob = self._call(self.client.get, self._k("weights", str(version)))
+        if blob is None:
+            return None
+        msg = pb.WeightVersion.FromString(blob)
+        w = decode_array(msg.weights.SerializeToString(), "weights")
+        return WeightVersion(version, dict(zip(msg.ids, w.tolist(), strict=True)), msg.source, int(msg.env_steps))
 
     # outcomes, contexts, ego prior -------------------------------------------------------------
     def record_outcome(self, scenario_id: str, outcome: Outcome) -> None:

@@ -188,17 +188,17 @@ class ArrayMap(_message.Message):
     arrays: _containers.MessageMap[str, NDArray]
     def __init__(self, arrays: _Optional[_Mapping[str, NDArray]] = ...) -> None: ...
 
-class WeightVersionMeta(_message.Message):
-    __slots__ = ("version", "source", "env_steps", "size")
-    VERSION_FIELD_NUMBER: _ClassVar[int]
+class WeightVersion(_message.Message):
+    __slots__ = ("source", "env_steps", "ids", "weights")
     SOURCE_FIELD_NUMBER: _ClassVar[int]
     ENV_STEPS_FIELD_NUMBER: _ClassVar[int]
-    SIZE_FIELD_NUMBER: _ClassVar[int]
-    version: int
+    IDS_FIELD_NUMBER: _ClassVar[int]
+    WEIGHTS_FIELD_NUMBER: _ClassVar[int]
     source: str
     env_steps: int
-    size: int
-    def __init__(self, version: _Optional[int] = ..., source: _Optional[str] = ..., env_steps: _Optional[int] = ..., size: _Optional[int] = ...) -> None: ...
+    ids: _containers.RepeatedScalarFieldContainer[str]
+    weights: NDArray
+    def __init__(self, source: _Optional[str] = ..., env_steps: _Optional[int] = ..., ids: _Optional[_Iterable[str]] = ..., weights: _Optional[_Union[NDArray, _Mapping]] = ...) -> None: ...
 
 class EvalJob(_message.Message):
     __slots__ = ("job_id", "base_id", "candidates", "submitted_at")

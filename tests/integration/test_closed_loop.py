@@ -83,7 +83,7 @@ def test_the_closed_loop_survives_a_redis_crash(tmp_path: Path) -> None:
     assert summary["variants_evicted"] >= 1 and summary["episodes_adversarial"] >= 1, summary
     assert summary["counters"]["evaluator_jobs"] >= summary["variants_generated"], summary
     # weights change between versions (the history predictor sees new outcomes)
-    first = {k.decode(): float(v) for k, v in lib.client.hgetall(f"{lib.prefix}weights:1").items()}
+    first = dict(lib.weights(1).weights)  # type: ignore[union-attr]
     last = dict(lib.weights().weights)  # type: ignore[union-attr]
     assert first and first != last
     # the learner's metrics and checkpoints are in MLflow
