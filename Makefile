@@ -13,7 +13,7 @@ MLFLOW_STORE ?= runs/mlruns
 MLFLOW_HOST  ?= 127.0.0.1
 MLFLOW_PORT  ?= 5000
 
-.PHONY: setup test test-fast lint format bench demo docker-demo proto clean help mlflow-ui
+.PHONY: setup test test-fast lint format bench demo up docker-demo proto clean help mlflow-ui
 
 help:  ## list targets
 	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -50,8 +50,11 @@ proto: $(STAMP)  ## regenerate alignadv/pb/alignadv_pb2.py from proto/alignadv.p
 bench: $(STAMP)  ## benchmarks; JSON results under benchmarks/results/
 	$(PY) -m benchmarks.run
 
-demo: $(STAMP)  ## import the real scenarios, summarise and render them, perturb 3 with the generator (runs/demo/)
+demo: $(STAMP)  ## import, summarise, render the real scenarios, perturb 3, then a short closed loop through all services (runs/demo/)
 	$(PY) -m alignadv.demo
+
+up: $(STAMP)  ## all services as local processes (Redis, MLflow, evaluators, generator, predictor, coordinator, learner); Ctrl-C stops them
+	$(VENV)/bin/alignadv up $(UP_ARGS)
 
 mlflow-ui: $(STAMP)  ## MLflow UI on the runs' tracking store (runs/mlruns) at http://127.0.0.1:5000 (MLFLOW_PORT=...)
 	@mkdir -p $(MLFLOW_STORE)/artifacts
