@@ -1,5 +1,6 @@
-# AlignADV image: the package, its CLI, configs and recorded results (and later every service), on CPU.
-# Build from the repository root:  docker build -f infra/Dockerfile -t alignadv .
+# AlignADV image: the package, its CLI, every service (services/), configs and recorded results, on CPU. One image
+# for all of docker-compose.yml (demo, cli, mlflow, evaluator, generator, predictor, coordinator, learner; redis
+# uses the official image). Build from the repository root:  docker build -f infra/Dockerfile -t alignadv .
 # (.dockerignore keeps virtual environments, runs/, data/ and caches out of the build context.)
 FROM python:3.11-slim AS base
 
@@ -18,6 +19,7 @@ RUN pip install --index-url https://download.pytorch.org/whl/cpu "torch==2.13.0"
 COPY pyproject.toml README.md ./
 COPY alignadv ./alignadv
 COPY proto ./proto
+COPY services ./services
 RUN pip install ".[dev]"
 
 COPY configs ./configs
@@ -25,13 +27,15 @@ COPY results ./results
 COPY benchmarks ./benchmarks
 COPY tests ./tests
 COPY Makefile ./
+COPY infra/healthcheck.py ./infra/
 
 # Non-root at run time. runs/ is where jobs write: owned by the image's user (uid 1000); the caches
 # are writable by any uid, so `docker compose` may run the container as the host user
-# (HOST_UID/HOST_GID) to write into a bind-mounted ./runs.
+# (HOST_UID/HOST_GID) to write into a bind-mounted ./runs. /var/lib/mlflow is the MLflow server's
+# store (a named volume in compose takes this owner when first created).
 RUN useradd --create-home --uid 1000 alignadv \
-    && mkdir -p /app/runs /home/alignadv/.cache/numba /home/alignadv/.cache/matplotlib \
-    && chown -R alignadv:alignadv /app/runs /home/alignadv/.cache
+    && mkdir -p /app/runs /var/lib/mlflow /home/alignadv/.cache/numba /home/alignadv/.cache/matplotlib \
+    && chown -R alignadv:alignadv /app/runs /var/lib/mlflow /home/alignadv/.cache
 USER alignadv
 
 ENV ALIGNADV_SCENARIONET_DIR=/data/scenarionet \
@@ -42,6 +46,9 @@ ENV ALIGNADV_SCENARIONET_DIR=/data/scenarionet \
 # Compile the numba kernels (expert, route localisation, vehicle) once, into the image's cache,
 # then open the caches to whichever uid the container runs as.
 RUN python -m alignadv.expert.evaluate && chmod -R a+rwX /home/alignadv/.cache
+
+# MLflow tracking server, generator, predictor (the others have no port; they beat a heartbeat in Redis).
+EXPOSE 5000 8001 8002
 
 ENTRYPOINT ["alignadv"]
 CMD ["--help"]
