@@ -3,7 +3,8 @@
 `synthesize(n, seed)` builds n scenarios deterministically from the seed: per scenario a road family
 (`families/`), its network, a traffic simulation with the SDC as one IDM driver (`traffic.py`, many
 scenarios per run via `batch.py`) and the recorded Scenario (`record.py`). A draw that fails a
-data-quality check (`quality.py`), loses the SDC or leaves it standing is rejected and redrawn from
+data-quality check (`quality.py`), loses the SDC, leaves it standing or has no vehicle interacting with
+it (no adversary candidate, `stats.interaction_stats`; quiet standing starts) is rejected and redrawn from
 the next sub-seed, so every returned scenario passes all checks. Scenario i depends only on (seed, i,
 its family): not on n's batching, the batch size or the number of worker processes. No I/O.
 """
@@ -159,8 +160,9 @@ def synthesize_indices(tasks: list[tuple[int, str]], cfg: SynthConfig) -> list[S
         logs = simulate([d.job for d in drafts], round(cfg.warmup_s / DT), cfg.frames)
         for d, log in zip(drafts, logs, strict=True):
             s, report = finish(d, log, cfg)
-            if acceptable(s, report, cfg):
-                done[d.index] = _with_interest(s, report)
+            row = _with_interest(s, report) if acceptable(s, report, cfg) else None
+            if row is not None and row.stats.adversary_index is not None:  # some vehicle interacts with the SDC
+                done[d.index] = row
             elif d.attempt + 1 < cfg.max_attempts:
                 pending.append((d.index, d.family, d.attempt + 1))
             else:
