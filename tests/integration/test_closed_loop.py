@@ -112,3 +112,41 @@ def test_with_the_generator_down_the_learner_trains_on_and_counts_misses(tmp_pat
     counts = json.loads(out.stdout.strip().splitlines()[-1])["counters"]
     assert counts["triggers"] >= 1 and counts["generation_misses"] == counts["triggers"], counts
     assert counts["generation_errors"] >= 1 and counts["episodes"] >= 5 and "variants_played" not in counts
+
+
+@pytest.mark.slow
+def test_up_starts_every_service_and_ctrl_c_stops_them_all(tmp_path: Path) -> None:
+    import signal
+
+    import httpx
+
+    run = tmp_path / "up"
+    env = os.environ | {"COLUMNS": "200"}
+    env.pop("REDIS_URL", None)
+    proc = subprocess.Popen([str(ALIGNADV), "up", "--run-dir", str(run), "--no-learner", "--evaluators", "1"],
+                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    try:
+        pids_file = run / "pids.json"
+        deadline = time.monotonic() + 300
+        while not pids_file.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.5)
+        assert pids_file.exists(), proc.stderr.read().decode()[-3000:] if proc.stderr else ""
+        doc = json.loads(pids_file.read_text())
+        pids, urls = doc["pids"], doc["urls"]
+        assert {"redis", "mlflow", "evaluator-0", "generator", "predictor", "coordinator"} <= set(pids)
+        for name in ("generator", "predictor"):
+            assert httpx.get(f"{urls[name]}/readyz", timeout=5).status_code == 200
+        assert httpx.get(f"{urls['mlflow']}/health", timeout=5).status_code == 200
+        proc.send_signal(signal.SIGINT)  # what Ctrl-C sends the launcher (its children run in their own sessions)
+        proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0
+    deadline = time.monotonic() + 10
+    alive = {n: p for n, p in pids.items() if Path(f"/proc/{p}").exists()}
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.2)
+        alive = {n: p for n, p in alive.items() if Path(f"/proc/{p}").exists()}
+    assert not alive, f"still running after Ctrl-C: {alive}"
+    assert (run / "redis" / "appendonly.aof").exists() or any((run / "redis").glob("appendonly*"))
