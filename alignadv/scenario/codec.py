@@ -14,10 +14,10 @@ well-formed message with bad content raises `ScenarioValidationError`; undecodab
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
-from google.protobuf.message import DecodeError
+from google.protobuf.message import DecodeError, Message
 from numpy.typing import NDArray
 
 from alignadv.errors import CodecError
@@ -35,7 +35,17 @@ from alignadv.scenario.types import (
 SCHEMA_VERSION = 1
 """Bumped when a message changes incompatibly; decoders refuse newer versions."""
 
+_M = TypeVar("_M", bound=Message)
 _ALLOWED_DTYPES = frozenset({"<f4", "<f8", "<i1", "<i2", "<i4", "<i8", "|b1", "|i1"})
+
+
+def _parse(msg: _M, data: bytes, what: str, where: str = "") -> _M:
+    """`msg` filled from `data`; CodecError("<where>not <what> message: ...") on undecodable bytes."""
+    try:
+        msg.ParseFromString(data)
+    except DecodeError as exc:
+        raise CodecError(f"{where}not {what} message: {exc}") from exc
+    return msg
 
 
 # arrays --------------------------------------------------------------------------------------
@@ -144,11 +154,7 @@ def encode_scenario(s: Scenario) -> bytes:
 
 def decode_scenario(data: bytes) -> Scenario:
     """Parse protobuf bytes into a validated Scenario; raises CodecError on undecodable bytes."""
-    msg = pb.Scenario()
-    try:
-        msg.ParseFromString(data)
-    except DecodeError as exc:
-        raise CodecError(f"not a Scenario message: {exc}") from exc
+    msg = _parse(pb.Scenario(), data, "a Scenario")
     if not msg.id:
         raise CodecError("not a Scenario message: empty id")
     return scenario_from_pb(msg)
@@ -199,11 +205,7 @@ def encode_variant(v: AdversarialVariant) -> bytes:
 
 def decode_variant(data: bytes) -> AdversarialVariant:
     """Parse protobuf bytes into a validated AdversarialVariant; raises CodecError."""
-    msg = pb.AdversarialVariant()
-    try:
-        msg.ParseFromString(data)
-    except DecodeError as exc:
-        raise CodecError(f"not an AdversarialVariant message: {exc}") from exc
+    msg = _parse(pb.AdversarialVariant(), data, "an AdversarialVariant")
     if not msg.id:
         raise CodecError("not an AdversarialVariant message: empty id")
     return variant_from_pb(msg)
@@ -230,11 +232,7 @@ def encode_eval_job(job_id: str, base_id: str, candidates: list[AdversarialVaria
 
 def decode_eval_job(data: bytes) -> tuple[str, str, list[AdversarialVariant], float]:
     """(job_id, base_id, candidates, submitted_at) of an `EvalJob`; raises CodecError."""
-    msg = pb.EvalJob()
-    try:
-        msg.ParseFromString(data)
-    except DecodeError as exc:
-        raise CodecError(f"not an EvalJob message: {exc}") from exc
+    msg = _parse(pb.EvalJob(), data, "an EvalJob")
     if not msg.job_id or not msg.base_id:
         raise CodecError("not an EvalJob message: empty job_id or base_id")
     return msg.job_id, msg.base_id, [variant_from_pb(c) for c in msg.candidates], msg.submitted_at
@@ -251,11 +249,7 @@ def encode_eval_result(job_id: str, verdicts: list[Verdict], worker: str = "", s
 
 def decode_eval_result(data: bytes) -> pb.EvalResult:
     """The `EvalResult` message (its verdicts via `verdict_from_pb`); raises CodecError."""
-    msg = pb.EvalResult()
-    try:
-        msg.ParseFromString(data)
-    except DecodeError as exc:
-        raise CodecError(f"not an EvalResult message: {exc}") from exc
+    msg = _parse(pb.EvalResult(), data, "an EvalResult")
     if not msg.job_id:
         raise CodecError("not an EvalResult message: empty job_id")
     return msg
@@ -269,11 +263,7 @@ def encode_array(arr: NDArray[Any]) -> bytes:
 
 
 def decode_array(data: bytes, name: str = "array") -> NDArray[Any]:
-    msg = pb.NDArray()
-    try:
-        msg.ParseFromString(data)
-    except DecodeError as exc:
-        raise CodecError(f"{name}: not an NDArray message: {exc}") from exc
+    msg = _parse(pb.NDArray(), data, "an NDArray", f"{name}: ")
     return _array_from_pb(msg, name)
 
 
@@ -286,9 +276,5 @@ def encode_array_map(arrays: dict[str, NDArray[Any]]) -> bytes:
 
 
 def decode_array_map(data: bytes) -> dict[str, NDArray[Any]]:
-    msg = pb.ArrayMap()
-    try:
-        msg.ParseFromString(data)
-    except DecodeError as exc:
-        raise CodecError(f"not an ArrayMap message: {exc}") from exc
+    msg = _parse(pb.ArrayMap(), data, "an ArrayMap")
     return {k: _array_from_pb(v, k) for k, v in msg.arrays.items()}

@@ -25,10 +25,11 @@ from __future__ import annotations
 import hmac
 import logging
 import time
-from collections.abc import Callable, Mapping
-from contextlib import AbstractAsyncContextManager
+from collections.abc import AsyncIterator, Callable, Mapping
+from contextlib import AbstractAsyncContextManager, asynccontextmanager
 from typing import Any
 
+import redis
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
@@ -37,6 +38,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from alignadv.curriculum.library import LibraryError
+from alignadv.curriculum.redis_library import RedisLibrary
 from alignadv.curriculum.redis_server import RedisUnavailableError
 from alignadv.errors import (
     AlignADVError,
@@ -229,3 +231,28 @@ def redis_check(client: Any) -> Check:
         return None
 
     return check
+
+
+def library_lifespan(
+    settings: Any, setup: Callable[[FastAPI, RedisLibrary, dict[str, Check]], None]
+) -> Callable[[FastAPI], AbstractAsyncContextManager[None]]:
+    """The lifespan every library-backed server shares: connect the scenario library and a PING client (the
+    `redis` readiness check), let `setup(app, library, checks)` build the service into `app.state`, mark the
+    app started; on shutdown mark it stopped and close both connections."""
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        library = RedisLibrary.from_url(settings.redis_url, prefix=settings.library_prefix)
+        ping = redis.Redis.from_url(settings.redis_url, socket_timeout=2, socket_connect_timeout=2)
+        checks: dict[str, Check] = {"redis": redis_check(ping)}
+        setup(app, library, checks)
+        app.state.checks = checks
+        app.state.started = True
+        try:
+            yield
+        finally:
+            app.state.started = False
+            ping.close()
+            library.client.close()
+
+    return lifespan

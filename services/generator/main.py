@@ -7,15 +7,13 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
 from typing import Any
 
 import redis
 from fastapi import FastAPI
 
 from alignadv.curriculum.redis_library import RedisLibrary
-from services.common.app import Check, redis_check
+from services.common.app import Check, library_lifespan
 from services.common.app import create_app as create_service_app
 from services.common.settings import ServiceSettings
 from services.generator.api import router
@@ -49,30 +47,18 @@ def create_app(settings: ServiceSettings, config: GeneratorConfig) -> FastAPI:
 
         extra[EvaluatorUnavailableError] = 503
 
-    @asynccontextmanager
-    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        library = RedisLibrary.from_url(settings.redis_url, prefix=settings.library_prefix)
-        ping = redis.Redis.from_url(settings.redis_url, socket_timeout=2, socket_connect_timeout=2)
+    def setup(app: FastAPI, library: RedisLibrary, checks: dict[str, Check]) -> None:
         evaluator: Any = None
-        checks: dict[str, Check] = {"redis": redis_check(ping)}
         if config.evaluation == "pool":
             evaluator, checks["evaluators"] = _pool(library.client, settings, config)
         svc = GeneratorService.load(library, config, evaluator, settings.max_upload_bytes)
         log.info("generator ready: model %s (K = %d of %d raw modes), evaluation %s", config.model, svc.model.cfg.k,
                  svc.model.cfg.raw_modes, config.evaluation)  # fmt: skip
         app.state.service = svc
-        app.state.checks = checks
-        app.state.started = True
-        try:
-            yield
-        finally:
-            app.state.started = False
-            ping.close()
-            library.client.close()
 
     app = create_service_app(
         service="generator", title="AlignADV generator", description=DESCRIPTION, version="1",
-        settings=settings, lifespan=lifespan, extra_status=extra,
+        settings=settings, lifespan=library_lifespan(settings, setup), extra_status=extra,
     )  # fmt: skip
     app.include_router(router)
     return app

@@ -6,16 +6,12 @@ No work at import.
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
-
-import redis
 from fastapi import FastAPI
 
 from alignadv.curriculum.redis_library import RedisLibrary
 from alignadv.predictor import PREDICTORS
+from services.common.app import Check, library_lifespan
 from services.common.app import create_app as create_service_app
-from services.common.app import redis_check
 from services.common.settings import ServiceSettings
 from services.predictor.api import router
 from services.predictor.service import PredictorService
@@ -27,23 +23,12 @@ DESCRIPTION = (
 
 
 def create_app(settings: ServiceSettings) -> FastAPI:
-    @asynccontextmanager
-    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        library = RedisLibrary.from_url(settings.redis_url, prefix=settings.library_prefix)
-        ping = redis.Redis.from_url(settings.redis_url, socket_timeout=2, socket_connect_timeout=2)
+    def setup(app: FastAPI, library: RedisLibrary, checks: dict[str, Check]) -> None:
         app.state.service = PredictorService(library)
-        app.state.checks = {"redis": redis_check(ping)}
-        app.state.started = True
-        try:
-            yield
-        finally:
-            app.state.started = False
-            ping.close()
-            library.client.close()
 
     app = create_service_app(
         service="predictor", title="AlignADV predictor", description=DESCRIPTION, version="1",
-        settings=settings, lifespan=lifespan,
+        settings=settings, lifespan=library_lifespan(settings, setup),
     )  # fmt: skip
     app.include_router(router)
     return app
