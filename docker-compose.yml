@@ -5,7 +5,7 @@
 # Ports on the host, loopback only: generator 8001, predictor 8002, MLflow 5000, Redis 6379. More evaluator
 # workers: `docker compose up --scale evaluator=4` (each takes its container hostname as --name).
 # Knobs (shell or .env): REDIS_URL and MLFLOW_TRACKING_URI (managed services), ALIGNADV_API_TOKEN, EVALUATORS,
-# LEARNER_STEPS, LEARNER_T_MAX, LEARNER_SAMPLER, COORDINATOR_EVERY, COORDINATOR_PREDICTOR, RUN_ID (the learner
+# LEARNER_STEPS, LEARNER_T_MAX, LEARNER_WARMUP, LEARNER_SAMPLER, COORDINATOR_EVERY, COORDINATOR_PREDICTOR, RUN_ID (the learner
 # and coordinator write under ./runs/compose/$RUN_ID; a new run needs a new RUN_ID). docs/services.md, "Docker
 # compose".
 #
@@ -149,7 +149,7 @@ services:
   coordinator:
     <<: *service
     command: ["python", "-m", "services.coordinator", "--predictor-url", "http://predictor:8002",
-              "--every", "${COORDINATOR_EVERY:-2000}", "--predictor", "${COORDINATOR_PREDICTOR:-history}",
+              "--every", "${COORDINATOR_EVERY:-25000}", "--predictor", "${COORDINATOR_PREDICTOR:-history}",
               "--run-dir", "/app/runs/compose/${RUN_ID:-default}/coordinator"]
     healthcheck:
       test: ["CMD", "python", "infra/healthcheck.py", "coordinator", "coordinator-0"]
@@ -164,11 +164,11 @@ services:
 
   learner:
     <<: *service
-    # Trains --steps env steps, then exits 0 (not restarted; the other services stay up).
+    # Trains --steps env steps (the paper's schedule by default), then exits 0 (not restarted; the others stay up).
     command: ["python", "-m", "services.learner", "--config", "configs/td3_log_replay.yaml",
-              "--run-dir", "/app/runs/compose/${RUN_ID:-default}/learner", "--steps", "${LEARNER_STEPS:-6000}",
-              "--sampler", "${LEARNER_SAMPLER:-capability}", "--t-max", "${LEARNER_T_MAX:-8000}",
-              "--set", "td3.warmup_steps=500", "--set", "td3.eval_every_steps=100000"]
+              "--run-dir", "/app/runs/compose/${RUN_ID:-default}/learner", "--steps", "${LEARNER_STEPS:-100000}",
+              "--sampler", "${LEARNER_SAMPLER:-capability}", "--t-max", "${LEARNER_T_MAX:-1000000}",
+              "--set", "td3.warmup_steps=${LEARNER_WARMUP:-10000}"]
     restart: "no"
     shm_size: 2gb  # Ray's object store lives in /dev/shm (Docker's default is 64 MB)
     healthcheck:

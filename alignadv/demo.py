@@ -86,7 +86,8 @@ def _closed_loop(out_dir: Path, steps: int, every: int) -> dict[str, object] | N
     if out_dir.exists():
         shutil.rmtree(out_dir)  # the demo's own folder: a fresh library and MLflow store every time
     opts = Options(run_dir=out_dir, evaluators=2, steps=steps, every=every, t_max=max(steps * 0.6, 1.0))
-    opts.overrides = (*opts.overrides, "env.synth_n=10")  # 8 training bases: variants fill their capacity of 5
+    # a short warm-up, no evaluation but the first, and 8 training bases (variants fill their capacity of 5)
+    opts.overrides = ("td3.warmup_steps=500", "td3.eval_every_steps=100000", "env.synth_n=10")
     stack = Stack(opts)
     console.print(f"[bold]Closed loop[/]: {steps} env steps, re-weighting every {every}; logs in {stack.logs}")
     try:

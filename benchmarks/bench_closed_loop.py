@@ -60,7 +60,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         loop_dir = Path(tmp) / "loop"
         out = subprocess.run(
             [ALIGNADV, "up", "--run-dir", str(loop_dir), "--steps", str(steps), "--every", "2000", "--t-max",
-             str(steps // 2), "--until-learner-done", "--json"],
+             str(steps // 2), *sets, "--until-learner-done", "--json"],
             cwd=ROOT, env=env, check=True, capture_output=True, text=True, timeout=3600,
         )  # fmt: skip
         loop = _rate(loop_dir / "learner" / "curve.json")

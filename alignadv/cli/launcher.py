@@ -52,14 +52,15 @@ class Options:
     run_dir: Path
     evaluators: int = 2
     config: str = "configs/td3_log_replay.yaml"
-    steps: int = 6_000
-    every: int = 2_000
-    """N_eval of the coordinator (paper: 25 k; the demo's default is small enough for re-weightings in minutes)."""
+    steps: int = 100_000
+    every: int = 25_000
+    """N_eval of the coordinator (paper: 25 k; `make demo` uses 800 so that re-weightings happen in minutes)."""
     sampler: str = "capability"
     predictor: str = "history"
-    t_max: float = 8_000.0
-    """T_max of the trigger schedule (paper 1e6; small for a short demo so the trigger fires)."""
-    overrides: tuple[str, ...] = ("td3.warmup_steps=500", "td3.eval_every_steps=100000")
+    t_max: float = 1e6
+    """T_max of the trigger schedule (paper 1e6; the demo's is small so that the trigger fires)."""
+    overrides: tuple[str, ...] = ()
+    """`--set KEY=VALUE` overrides of the learner's job config (the demo: a short warm-up, no evaluations)."""
     learner: bool = True
     ready_timeout_s: float = 180.0
     host: str = "127.0.0.1"
@@ -159,7 +160,7 @@ class Stack:
             if key not in values:
                 raise LaunchError(f"{service}: no value for {flag}")
             value = values[key]
-            for item in value if isinstance(value, list) else [value]:
+            for item in value if isinstance(value, list) else [value]:  # a list repeats the flag (none: omitted)
                 argv += [flag, str(item)]
         return argv
 

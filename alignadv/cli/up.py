@@ -41,14 +41,14 @@ def _table(stack: Stack) -> Table:
 def up(
     run_dir: Annotated[Path | None, typer.Option(help="where logs, Redis AOF, MLflow store and runs go")] = None,
     evaluators: Annotated[int, typer.Option(help="evaluator worker processes")] = 2,
-    steps: Annotated[int, typer.Option(help="learner env steps")] = 6_000,
-    every: Annotated[int, typer.Option(help="N_eval: env steps between re-weightings (paper: 25000)")] = 2_000,
+    steps: Annotated[int, typer.Option(help="learner env steps")] = 100_000,
+    every: Annotated[int, typer.Option(help="N_eval: env steps between re-weightings (paper: 25000)")] = 25_000,
     sampler: Annotated[str, typer.Option(help="curriculum sampler of the learner")] = "capability",
     predictor: Annotated[str, typer.Option(help="predictor the coordinator asks (history, static)")] = "history",
-    t_max: Annotated[float, typer.Option(help="T_max of the trigger schedule (paper: 1e6)")] = 8_000.0,
+    t_max: Annotated[float, typer.Option(help="T_max of the trigger schedule (paper: 1e6)")] = 1e6,
     config: Annotated[str, typer.Option(help="the learner's TD3 job config")] = "configs/td3_log_replay.yaml",
     overrides: Annotated[
-        list[str] | None, typer.Option("--set", help="learner config override KEY=VALUE (repeatable), after the demo's")
+        list[str] | None, typer.Option("--set", help="learner config override KEY=VALUE (repeatable)")
     ] = None,
     no_learner: Annotated[bool, typer.Option("--no-learner", help="start the services without a learner")] = False,
     until_learner_done: Annotated[

@@ -24,6 +24,7 @@ from alignadv.curriculum.redis_server import EmbeddedRedis, free_port
 ROOT = Path(__file__).resolve().parents[2]
 ALIGNADV = Path(sys.executable).with_name("alignadv")
 SMALL = ["--set", "env.synth_n=10"]  # 8 training bases: 5 variants per base fill up within the run
+SHORT = ["--set", "td3.warmup_steps=500", "--set", "td3.eval_every_steps=100000"]  # learn from step 500, no evals
 
 
 def _snapshot(lib: RedisLibrary) -> dict[str, object]:
@@ -45,7 +46,7 @@ def test_the_closed_loop_survives_a_redis_crash(tmp_path: Path) -> None:
     run = tmp_path / "up"
     env = os.environ | {"REDIS_URL": redis.url}
     cmd = [str(ALIGNADV), "up", "--run-dir", str(run), "--steps", "2400", "--every", "700", "--t-max", "900",
-           "--evaluators", "1", *SMALL, "--until-learner-done", "--json"]  # fmt: skip
+           "--evaluators", "1", *SMALL, *SHORT, "--until-learner-done", "--json"]  # fmt: skip
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     lib = RedisLibrary.from_url(redis.url)
     try:
