@@ -34,6 +34,7 @@ job:
   run_dir: runs/rl/expert_e2             # everything the run writes: checkpoints, curve, bundle, logs (gitignored)
   results_dir: results/experts/e2        # recorded results: read by --resume; written only with --publish
   checkpoint_every_steps: 25000
+  policy_every_steps: 0                  # > 0: a policy bundle under run_dir/policies every N steps (the predictor's data)
   refill_steps: 10000                    # replay re-fill when resuming from the resume point
   tracking_uri: null                     # null: the sqlite store runs/mlruns/mlflow.db (make mlflow-ui); or http://host:5000
   experiment: alignadv-td3-experts

@@ -97,6 +97,7 @@ class JobSection(_Section):
     run_dir: Name = _unset()
     results_dir: Name | None = None
     checkpoint_every_steps: Steps = _unset()
+    policy_every_steps: Annotated[int, Field(ge=0, le=10**9)] = _unset()
     refill_steps: Annotated[int, Field(ge=0, le=10**9)] = _unset()
     tracking_uri: Name | None = None
     experiment: Name = _unset()

@@ -51,6 +51,7 @@ JOB_KEYS = (
     "run_dir",
     "results_dir",
     "checkpoint_every_steps",
+    "policy_every_steps",
     "refill_steps",
     "tracking_uri",
     "experiment",
@@ -116,6 +117,9 @@ class JobConfig:
     """The job's recorded results (committed, e.g. results/rl/log_replay): `--resume` may read its
     resume point; written only when `publish` is set (None: no recorded results)."""
     checkpoint_every_steps: int = 25_000
+    policy_every_steps: int = 0
+    """Export the policy bundle to `run_dir/policies/step_<n>` every this many env steps (0: never): the dense
+    checkpoint series the capability predictor's offline data set is built from (small: ~1 MB each)."""
     refill_steps: int = 10_000
     """Env steps of the current policy (with exploration noise) that re-fill the replay buffer when
     resuming from a resume point (not counted in the training step count)."""
@@ -260,6 +264,8 @@ def _run(job: JobConfig, resume: bool, report: JobProgress, sampler: SamplerHook
             total_env_steps=job.td3.total_steps,
             run_dir=run_dir,
             checkpoint_every_steps=job.checkpoint_every_steps,
+            policy_every_steps=job.policy_every_steps,
+            policy_meta={"env_spec": dataclasses.asdict(job.env)},
             eval_every_steps=job.td3.eval_every_steps,
             evaluate=evaluator,
             log=lambda rec: evaluator.on_iteration(rec),

@@ -25,6 +25,8 @@ import torch
 from alignadv.rl.td3 import TD3, TD3Config
 
 CHECKPOINTS = "checkpoints"
+POLICIES = "policies"
+"""Sub-folder of a run holding its dense policy-bundle series (`policy_every_steps`)."""
 KEEP_CHECKPOINTS = 2
 
 
@@ -79,12 +81,15 @@ def train(
     eval_every_steps: int | None = None,
     evaluate: Callable[[TD3], dict[str, Any]] | None = None,
     log: Callable[[dict[str, Any]], None] | None = None,
+    policy_every_steps: int | None = None,
+    policy_meta: dict[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
     """Train until `total_env_steps`; returns one record per iteration (and eval results on boundaries).
 
     Records are also appended to `run_dir/progress.jsonl`. Evaluations run whenever the step
     count crosses a multiple of `eval_every_steps`; checkpoints likewise for `checkpoint_every_steps`
-    and once at the end.
+    and once at the end; policy bundles (`run_dir/policies/step_<n>`, with `policy_meta`) for
+    `policy_every_steps`.
     """
     records: list[dict[str, Any]] = []
     progress = Path(run_dir) / "progress.jsonl" if run_dir is not None else None
@@ -96,6 +101,9 @@ def train(
             record["eval"] = evaluate(algo)
         if run_dir is not None and checkpoint_every_steps and _crossed(before, algo.env_steps, checkpoint_every_steps):
             record["checkpoint"] = str(save_checkpoint(algo, run_dir))
+        if run_dir is not None and policy_every_steps and _crossed(before, algo.env_steps, policy_every_steps):
+            path = Path(run_dir) / POLICIES / f"step_{algo.env_steps:08d}"
+            record["policy"] = str(algo.export_policy_bundle(path, meta=dict(policy_meta or {})))
         records.append(record)
         if progress is not None:
             progress.parent.mkdir(parents=True, exist_ok=True)

@@ -63,9 +63,14 @@ def test_interrupted_and_resumed_run_reaches_the_same_counts(local_ray: None, tm
 
     resumed = build_or_resume(config(), run_dir)
     assert (resumed.env_steps, len(resumed.replay), updates(resumed)) == (1_000, 1_000, 1_000 - WARMUP)
-    train(resumed, total_env_steps=TOTAL, run_dir=run_dir, checkpoint_every_steps=1_000)
+    train(resumed, total_env_steps=TOTAL, run_dir=run_dir, checkpoint_every_steps=1_000, policy_every_steps=500,
+          policy_meta={"run": "test"})  # fmt: skip
     assert (resumed.env_steps, updates(resumed), resumed.replay.num_added) == expected
     assert [p.name for p in checkpoint_dirs(run_dir)] == ["step_0000001000", "step_0000002000"]
+    series = sorted((run_dir / "policies").iterdir())  # the dense policy series (issue 16's offline data)
+    assert [p.name for p in series] == ["step_00001500", "step_00002000"]
+    first_meta = PolicyBundle.load(series[0]).meta
+    assert first_meta["env_steps"] == 1_500 and first_meta["run"] == "test"
 
     resumed.stop()
 
