@@ -3,7 +3,8 @@
 A `Predictor` maps `PredictorInputs` (plain data: the ids, per-id recent success lists, per-id static
 complexity scores, optionally the policy) to p̂ in [0, 1] per id. Each declares what it `needs`, so a caller
 (the predictor service) fetches only that from the library. This issue ships the history and static
-baselines (`baselines.py`); the capability model registers here later without changing the API.
+baselines (`baselines.py`); the capability model registers here later without changing the API. Its inputs so
+far: the probe states S_probe (`probes.py`) and behavioural fingerprints (`fingerprint.py`).
 Nothing here imports a service library or the curriculum (same layer); no I/O.
 """
 
