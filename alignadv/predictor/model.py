@@ -77,6 +77,7 @@ class CapabilityModel(nn.Module):
         width = d // seq_parts
         self.mlp_a = _mlp(2, width, p) if cfg.actions else None
         self.mlp_q = _mlp(cfg.q_dim, d - width * int(cfg.actions), p) if cfg.q_seq else None
+        self.pe: Tensor
         self.register_buffer("pe", _positions(cfg.context_length, d), persistent=False)
         glob_parts = int(cfg.fingerprint) + int(cfg.q_stats)
         self.mlp_f = _mlp(cfg.fingerprint_dim, d, p) if cfg.fingerprint else None
