@@ -21,6 +21,7 @@ except ImportError:  # pragma: no cover - older typer on the real click
 from alignadv.cli import data as _data
 from alignadv.cli import expert as _expert
 from alignadv.cli import generator as _generator
+from alignadv.cli import predictor as _predictor
 from alignadv.cli import render as _render
 from alignadv.cli import rl as _rl
 from alignadv.cli import up as _up
@@ -77,6 +78,7 @@ app.add_typer(_data.app, name="data")
 app.command("render")(_render.render)
 _expert.register(app)
 _generator.register(app)
+_predictor.register(app)
 _rl.register(app)
 _up.register(app)
 

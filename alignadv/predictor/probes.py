@@ -2,7 +2,8 @@
 
 From a state data set D_state (observations of several policies' rollouts on naturalistic scenarios, with each
 state's time-to-collision): S_rep, the K-Means centroids of D_state (typical driving), and S_crit, the states of
-smallest finite TTC (the safety-critical boundary), united and de-duplicated. Our split for M = 149 (the
+smallest TTC above `min_ttc` (the safety-critical boundary; a TTC of 0 is a state already in contact), united
+and de-duplicated. Our split for M = 149 (the
 paper's M): `n_rep` = 100 centroids, then the lowest-TTC states in increasing TTC, each skipped when it lies
 within `min_distance` of a state already chosen, until M states are chosen (49 critical ones when none is
 skipped among the centroids). A `ProbeSet` is a versioned artefact (`save` / `load`: one .npz with its
@@ -73,9 +74,12 @@ class ProbeSet:
 
 
 def select_probes(states: NDArray[np.floating], ttc: NDArray[np.floating], m: int = PROBE_COUNT,
-                  n_rep: int = REPRESENTATIVE, seed: int = 0, min_distance: float = 1e-3,
+                  n_rep: int = REPRESENTATIVE, seed: int = 0, min_distance: float = 1e-3, min_ttc: float = 0.1,
                   meta: dict[str, Any] | None = None) -> ProbeSet:  # fmt: skip
-    """S_rep ∪ S_crit (module docstring) from D_state = `states` [N, D] with per-state `ttc` [N] (inf: none)."""
+    """S_rep ∪ S_crit (module docstring) from D_state = `states` [N, D] with per-state `ttc` [N] (inf: none).
+
+    Critical candidates have min_ttc < TTC < inf: a TTC of (about) 0 is a state already in contact, past the
+    boundary the probes should sample."""
     from sklearn.cluster import KMeans
 
     x = np.asarray(states, np.float32)
@@ -86,13 +90,15 @@ def select_probes(states: NDArray[np.floating], ttc: NDArray[np.floating], m: in
         raise PredictorError(f"cannot take {n_rep} centroids for {m} probes from {len(x)} states")
     centroids = KMeans(n_clusters=n_rep, n_init=4, random_state=seed).fit(x).cluster_centers_.astype(np.float32)
     chosen, kinds, ttcs = list(centroids), [REP] * n_rep, [np.nan] * n_rep
-    for i in np.argsort(np.where(np.isfinite(t), t, np.inf), kind="stable"):
-        if len(chosen) >= m or not np.isfinite(t[i]):
+    candidate = np.isfinite(t) & (t > min_ttc)
+    for i in np.argsort(np.where(candidate, t, np.inf), kind="stable"):
+        if len(chosen) >= m or not candidate[i]:
             break
         if np.min(np.linalg.norm(np.asarray(chosen) - x[i], axis=1)) < min_distance:
             continue  # a duplicate of a chosen state
         chosen.append(x[i])
         kinds.append(CRIT)
         ttcs.append(float(t[i]))
-    info = {"n_states": len(x), "n_rep": n_rep, "n_crit": len(chosen) - n_rep, "seed": seed, **(meta or {})}
+    info = {"n_states": len(x), "n_rep": n_rep, "n_crit": len(chosen) - n_rep, "seed": seed, "min_ttc": min_ttc,
+            **(meta or {})}  # fmt: skip
     return ProbeSet(np.stack(chosen).astype(np.float32), np.array(kinds, np.int8), np.array(ttcs, np.float32), info)

@@ -98,6 +98,47 @@ def rollout_traces(
     return [state.trace[i, : s.num_frames].copy() for i, s in enumerate(pool.scenarios)]
 
 
+@dataclass(frozen=True, eq=False)
+class StateRecord:
+    """One deterministic episode's decision states: obs float32[T, D] (what the policy saw at each of its T
+    steps), ttc float32[T] s (the time-to-collision right after that step's action; inf: none) and the
+    episode's metrics (`metrics.episode_metrics` as plain values)."""
+
+    scenario_id: str
+    obs: NDArray[np.float32]
+    ttc: NDArray[np.float32]
+    metrics: dict[str, Any]
+
+
+def rollout_states(
+    policy: ActionFn | PolicyBundle, scenarios: Sequence[Scenario], *, observation: str = "cat",
+    sim_config: SimConfig | None = None,
+) -> list[StateRecord]:  # fmt: skip
+    """The states a policy meets, one deterministic episode per scenario (the predictor's state data set D_state
+    and its rollout contexts)."""
+    obs_log: list[NDArray[np.float32]] = []
+    active_log: list[NDArray[np.bool_]] = []
+    ttc_log: list[NDArray[np.float32]] = []
+    act = bundle_policy(policy) if isinstance(policy, PolicyBundle) else policy
+
+    def recording(obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        obs_log.append(np.array(obs, np.float32))
+        return act(obs)
+
+    def note(info: Any, state: Any, pool: ScenarioPool) -> None:
+        active_log.append(np.array(info.active))
+        ttc_log.append(np.array(info.ttc, np.float32))
+
+    if isinstance(policy, PolicyBundle):
+        cfg = sim_config or SimConfig()
+        policy.check_obs_dim(ScenarioPool(scenarios[:1], cfg, resolve_observation(observation)).obs_dim,
+                             f"the observation preset {observation!r}")  # fmt: skip
+    state, pool = _drive(recording, scenarios, observation, sim_config, record_trace=False, on_step=note)
+    obs, active, ttc = np.stack(obs_log, 1), np.stack(active_log, 1), np.stack(ttc_log, 1)  # [B, steps, ...]
+    rows = episode_metrics(state).records(pool.ids)
+    return [StateRecord(sid, obs[i, active[i]], ttc[i, active[i]], rows[i]) for i, sid in enumerate(pool.ids)]
+
+
 def _drive(
     policy: ActionFn | PolicyBundle, scenarios: Sequence[Scenario], observation: str, sim_config: SimConfig | None,
     *, record_trace: bool, on_step: Callable[[Any, Any, ScenarioPool], None] | None = None,

@@ -23,13 +23,14 @@ def _d_state(n: int = 2000, d: int = 12, seed: int = 0) -> tuple[np.ndarray, np.
 def test_probes_are_centroids_then_the_most_critical_states() -> None:
     x, ttc = _d_state()
     x[1] = x[0]  # two identical critical states: only one may be chosen
-    ttc[0], ttc[1] = 0.01, 0.02
-    p = select_probes(x, ttc, m=60, n_rep=40)
+    ttc[0], ttc[1] = 0.11, 0.12
+    ttc[2] = 0.0  # in contact already: never a probe
+    p = select_probes(x, ttc, m=60, n_rep=40, min_ttc=0.1)
     assert p.m == 60 and (p.kind == REP).sum() == 40 and (p.kind == CRIT).sum() == 20
     crit = p.ttc[p.kind == CRIT]
-    assert np.all(np.diff(crit) >= 0) and crit[0] == pytest.approx(0.01)
-    assert 0.02 not in np.round(crit, 4)  # the duplicate was skipped
-    finite = np.sort(ttc[np.isfinite(ttc)])
+    assert np.all(np.diff(crit) >= 0) and crit[0] == pytest.approx(0.11)
+    assert 0.12 not in np.round(crit, 4) and 0.0 not in crit  # the duplicate and the contact state were skipped
+    finite = np.sort(ttc[np.isfinite(ttc) & (ttc > 0.1)])
     assert crit[-1] <= finite[21]  # the lowest TTCs, up to the one duplicate
     assert p.meta["n_crit"] == 20 and np.all(np.isnan(p.ttc[p.kind == REP]))
 
