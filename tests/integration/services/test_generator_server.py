@@ -137,13 +137,6 @@ def test_upload_over_http(start: Start, library: RedisLibrary) -> None:
     assert info.value.status == 400 and info.value.detail.startswith("bad.pkl: corrupt pickle")
 
 
-def _pool_available() -> bool:
-    from importlib.util import find_spec
-
-    return all(find_spec(m) is not None for m in ("services.common.eval_pool", "services.evaluator.main"))
-
-
-@pytest.mark.skipif(not _pool_available(), reason="the evaluator pool (services.common.eval_pool) is not there yet")
 def test_verdicts_from_real_evaluator_workers(start: Start, library: RedisLibrary, scenes: list[Scenario]) -> None:
     _, url = start("services.generator", "--eval-timeout-s", "3", ready=False)  # default: the pool
     c = GeneratorClient(url, retries=0, timeout_s=30)
