@@ -19,8 +19,9 @@ def test_expert_bundle_is_complete_and_final(name: str) -> None:
     steps = [e["env_steps"] for e in curve["evals"]]
     assert steps == list(range(0, 100_001, 25_000))  # every 25 k evaluation, to 100 k (raycast dynamics)
     final = curve["evals"][-1]
-    # synth-2's test split (harder maps than synth-1's, on which RC passed 0.9): RC 0.876 / 0.877 at 100 k
-    assert final["num_scenarios"] == 98 and final["rc"] > 0.85 and final["crash_rate"] < curve["evals"][0]["crash_rate"]
+    # synth-3's test split (harder again: U-turns, slip lanes, standing tight turns): RC 0.827 / 0.834 at 100 k, where
+    # the synth-2 bundles reach 0.824 / 0.831 (synth-2 split: 0.876 / 0.877; synth-1: above 0.9)
+    assert final["num_scenarios"] == 98 and final["rc"] > 0.8 and final["crash_rate"] < curve["evals"][0]["crash_rate"]
     bundle = PolicyBundle.load(EXPERTS / name / "bundle")
     obs = np.random.default_rng(0).uniform(0, 1, (16, 112)).astype(np.float32)
     actions = bundle.act(obs)
