@@ -37,7 +37,7 @@ test-fast: $(STAMP)  ## unit tests only
 lint: $(STAMP)  ## ruff (lint + format check), mypy on the core, import contracts (lint-imports)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(VENV)/bin/mypy alignadv
+	$(VENV)/bin/mypy alignadv services
 	$(VENV)/bin/lint-imports
 
 format: $(STAMP)  ## apply ruff's fixes and formatting

@@ -7,6 +7,7 @@ with `--json` the summary is the one JSON document on stdout.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from datetime import datetime
 from pathlib import Path
@@ -36,6 +37,13 @@ def _table(stack: Stack) -> Table:
                 "generation_misses", "generator_variants")  # fmt: skip
         t.caption = "  ".join(f"{k}={lib[k]}" for k in keys if k in lib)
     return t
+
+
+def _status_line(stack: Stack) -> str:
+    running = sum(row["state"] == "running" for row in stack.status())
+    lib = stack.library_status()
+    keys = ("env_steps", "library_size", "weight_version", "episodes", "variants_played", "generation_misses")
+    return f"{running}/{len(stack.children)} services running  " + "  ".join(f"{k}={lib[k]}" for k in keys if k in lib)
 
 
 def up(
@@ -69,10 +77,18 @@ def up(
         note(f"services up; logs in {stack.logs}; MLflow at {stack.urls['mlflow']}")
         for k, v in environment_for(stack).items():
             note(f"  export {k}={v}")
-        with Live(_table(stack), console=console, refresh_per_second=1, transient=json_output) as live:
+        live = Live(_table(stack), console=console, refresh_per_second=1, transient=json_output,
+                    auto_refresh=False) if console.is_terminal else None  # fmt: skip
+        # not a terminal (a log, a pipe): no redrawn table, one status line every 30 s instead
+        last_line = time.monotonic()
+        with live if live is not None else contextlib.nullcontext():
             while True:
                 time.sleep(1.0)
-                live.update(_table(stack))
+                if live is not None:
+                    live.update(_table(stack), refresh=True)
+                elif not json_output and time.monotonic() - last_line >= 30.0:
+                    last_line = time.monotonic()
+                    console.print(_status_line(stack), highlight=False)
                 dead = stack.failed()
                 if dead:
                     c = dead[0]

@@ -11,6 +11,7 @@ import json
 import os
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import redis
@@ -42,9 +43,9 @@ class Heartbeat:
     """A daemon thread beating every `every_s` with the status `status()` returns (errors are retried)."""
 
     def __init__(self, client: redis.Redis, prefix: str, service: str, name: str, every_s: float = 2.0,
-                 status: Any = None) -> None:  # fmt: skip
+                 status: Callable[[], dict[str, Any]] | None = None) -> None:  # fmt: skip
         self.client, self.prefix, self.service, self.name, self.every_s = client, prefix, service, name, every_s
-        self.status = status or (lambda: {})
+        self.status: Callable[[], dict[str, Any]] = status or dict
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"heartbeat-{service}", daemon=True)
 

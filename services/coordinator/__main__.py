@@ -19,6 +19,7 @@ from typing import Annotated, Any
 
 import typer
 
+from alignadv.curriculum.library import LibraryError
 from alignadv.curriculum.redis_library import DEFAULT_PREFIX, RedisLibrary
 from alignadv.curriculum.samplers import normalised_capability_weights, weight_stats
 from alignadv.errors import AlignADVError
@@ -47,6 +48,23 @@ def cycle_metrics(library: RedisLibrary, weights: dict[str, float], version: int
         "crash_rate": c.get("crashes", 0) / episodes,
         "predict_s": seconds,
     }
+
+
+def publish(library: RedisLibrary, p_hat: dict[str, float], split: str, source: str, steps: int,
+            attempts: int = 3) -> tuple[int, dict[str, float], int]:  # fmt: skip
+    """Publish W = 1 − p̂ normalised over the ids still in the library: the generator evicts variants while the
+    predictor scores, so ids evicted meanwhile are dropped (counted) and a version that meets a fresh eviction
+    is re-filtered and published again. Returns (version, weights, ids dropped)."""
+    for attempt in range(attempts):
+        live = set(library.ids(split))
+        kept = {k: v for k, v in p_hat.items() if k in live}
+        weights = normalised_capability_weights(kept)
+        try:
+            return library.publish_weights(weights, source=source, env_steps=steps), weights, len(p_hat) - len(kept)
+        except LibraryError as exc:
+            if "not in the library" not in str(exc) or attempt == attempts - 1:
+                raise
+    raise AssertionError("unreachable")
 
 
 @app.command()
@@ -96,9 +114,9 @@ def main(
                 continue
             t0 = time.perf_counter()
             reply = client.predict(scenario_ids=None, split=split, predictor=predictor, policy=policy)
-            weights = normalised_capability_weights({str(k): float(v) for k, v in reply["p_hat"].items()})
-            version = library.publish_weights(weights, source=f"{predictor}@{steps}", env_steps=steps)
-            metrics = cycle_metrics(library, weights, version, time.perf_counter() - t0)
+            p_hat = {str(k): float(v) for k, v in reply["p_hat"].items()}
+            version, weights, dropped = publish(library, p_hat, split, f"{predictor}@{steps}", steps)
+            metrics = cycle_metrics(library, weights, version, time.perf_counter() - t0) | {"weights_dropped": dropped}
             if tracker is not None:
                 tracker.log_metrics(metrics, step=steps, prefix="coordinator/")
             state["cycles"] += 1

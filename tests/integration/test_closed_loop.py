@@ -124,14 +124,15 @@ def test_up_starts_every_service_and_ctrl_c_stops_them_all(tmp_path: Path) -> No
     run = tmp_path / "up"
     env = os.environ | {"COLUMNS": "200"}
     env.pop("REDIS_URL", None)
+    log = (tmp_path / "up.log").open("wb")  # a file, not a pipe nobody reads while it runs
     proc = subprocess.Popen([str(ALIGNADV), "up", "--run-dir", str(run), "--no-learner", "--evaluators", "1"],
-                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+                            cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
     try:
         pids_file = run / "pids.json"
         deadline = time.monotonic() + 300
         while not pids_file.exists() and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.5)
-        assert pids_file.exists(), proc.stderr.read().decode()[-3000:] if proc.stderr else ""
+        assert pids_file.exists(), (tmp_path / "up.log").read_text()[-3000:]
         doc = json.loads(pids_file.read_text())
         pids, urls = doc["pids"], doc["urls"]
         assert {"redis", "mlflow", "evaluator-0", "generator", "predictor", "coordinator"} <= set(pids)
@@ -143,7 +144,8 @@ def test_up_starts_every_service_and_ctrl_c_stops_them_all(tmp_path: Path) -> No
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 0
+        log.close()
+    assert proc.returncode == 0, (tmp_path / "up.log").read_text()[-3000:]
     deadline = time.monotonic() + 10
     alive = {n: p for n, p in pids.items() if Path(f"/proc/{p}").exists()}
     while alive and time.monotonic() < deadline:

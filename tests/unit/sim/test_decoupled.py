@@ -23,7 +23,7 @@ from alignadv.sim.state import SimState
 
 @pytest.fixture(scope="module")
 def setup() -> tuple[ScenarioBatch, ExpertContext]:
-    scenarios = synthesize(10, seed=6)  # synth-2: 4 of these 60 pairs end in a rule-expert crash
+    scenarios = synthesize(10, seed=8)  # synth-3: 4 of these 60 pairs end in a rule-expert crash (seed 6: none now)
     cands = [perturbed_candidates(s, 6, seed=1) for s in scenarios]
     batch = candidate_batch(scenarios, cands)
     return batch, ExpertContext.build(batch, scenarios, ExpertConfig(), np.repeat(np.arange(10), 6))
