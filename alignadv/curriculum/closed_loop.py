@@ -81,6 +81,7 @@ class ClosedLoopSampler(ScenarioSampler):
         self._refreshed = -np.inf
         self._env_steps = 0
         self._variants: dict[str, AdversarialVariant] = {}
+        self._pinned: dict[str, tuple[AdversarialVariant, int]] = {}  # handed out, episode not written: never pruned
         self._ready: deque[AdversarialVariant] = deque()
         self._flying: set[Future[None]] = set()
         self._lock = threading.Lock()
@@ -129,8 +130,26 @@ class ClosedLoopSampler(ScenarioSampler):
         return None
 
     def variant_of(self, scenario_id: str) -> AdversarialVariant | None:
+        pinned = self._pinned.get(scenario_id)
+        if pinned is not None:
+            return pinned[0]
         v = self._variants.get(scenario_id)
         return v if v is not None else self._fetch_variant(scenario_id)
+
+    def _pin(self, v: AdversarialVariant) -> None:
+        """Keep `v` known until its episode is written (the library may evict it while it is played)."""
+        with self._lock:
+            held = self._pinned.get(v.id)
+            self._pinned[v.id] = (v, (held[1] if held else 0) + 1)
+
+    def _unpin(self, scenario_id: str) -> None:
+        with self._lock:
+            held = self._pinned.get(scenario_id)
+            if held is not None:
+                if held[1] <= 1:
+                    del self._pinned[scenario_id]
+                else:
+                    self._pinned[scenario_id] = (held[0], held[1] - 1)
 
     # drawing ---------------------------------------------------------------------------------
     def sample(self, n: int, rng: np.random.Generator, env_index: NDArray[np.int64] | None = None) -> list[str]:
@@ -139,20 +158,23 @@ class ClosedLoopSampler(ScenarioSampler):
         drawn = [self._ids[i] for i in rng.choice(len(self._ids), size=n, p=self._p)]
         out = []
         for sid in drawn:
-            if not self.cfg.trigger.fires(self._env_steps, float(rng.random())):
-                out.append(sid)
-                continue
-            self._inc("triggers")
-            v = self.variant_of(sid)
-            self._submit(v.base_id if v is not None else sid)
-            with self._lock:
-                ready = self._ready.popleft() if self._ready else None
-            if ready is None:
-                self._inc("generation_misses")
-                out.append(sid)
+            v = self.variant_of(sid) if sid not in self.ids else None
+            play: AdversarialVariant | str = v if v is not None else sid
+            if self.cfg.trigger.fires(self._env_steps, float(rng.random())):
+                self._inc("triggers")
+                self._submit(v.base_id if v is not None else sid)
+                with self._lock:
+                    ready = self._ready.popleft() if self._ready else None
+                if ready is None:
+                    self._inc("generation_misses")
+                else:
+                    self._inc("variants_played")
+                    play = ready
+            if isinstance(play, AdversarialVariant):
+                self._pin(play)
+                out.append(play.id)
             else:
-                self._inc("variants_played")
-                out.append(ready.id)
+                out.append(play)
         return out
 
     def _submit(self, base_id: str) -> None:
@@ -200,6 +222,10 @@ class ClosedLoopSampler(ScenarioSampler):
 
     def played(self, wanted: str, actual: str) -> None:
         self._inc("row_conflicts")
+        self._unpin(wanted)
+        v = self.variant_of(actual) if actual not in self.ids else None
+        if v is not None:
+            self._pin(v)
 
     # writing back ----------------------------------------------------------------------------
     def episodes_ended(self, episodes: Sequence[EpisodeRecord]) -> None:
@@ -240,6 +266,8 @@ class ClosedLoopSampler(ScenarioSampler):
         except LibraryError as exc:  # evicted while it was played, or the library is unreachable: counted
             self._inc("writes_failed")
             self._warn("write", f"could not write the outcome of {rec.scenario_id}: {exc}")
+        finally:
+            self._unpin(rec.scenario_id)
 
     def _flush_counts(self) -> None:
         with self._counts_lock:

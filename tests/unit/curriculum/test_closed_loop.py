@@ -89,3 +89,30 @@ def test_a_generator_that_fails_is_counted_not_fatal() -> None:
     sampler.close()
     c = lib.counters()
     assert c["generation_errors"] >= 1 and c["generation_misses"] == c["triggers"] and c["episodes"] >= 2
+
+
+def test_a_variant_evicted_while_it_is_played_plays_to_its_end() -> None:
+    lib = MemoryLibrary(capacity=1)  # every new variant evicts the one before: played ones are evicted mid-episode
+    lib.add_base(make_scenario(scenario_id="s0"), "train")
+    lib.set_env_steps(10)
+    serial = itertools.count()
+
+    def request(base_id: str) -> str:
+        v = braking_lead(lib.scenario(base_id), f"{base_id}.adv{next(serial):03d}")  # type: ignore[arg-type]
+        lib.add_variant(v)
+        return v.id
+
+    cfg = ClosedLoopConfig(sampler="uniform", trigger=TriggerSchedule(rho_min=0.0, kappa=1.0, t_max=1.0),
+                           refresh_s=0.0)  # fmt: skip
+    sampler = ClosedLoopSampler(lib, cfg, request_variant=request)
+    env = AlignADVVectorEnv(2, scenarios=[lib.scenario("s0")], sampler=sampler, observation="cat")  # type: ignore[list-item]
+    env.reset(seed=2)
+    played: set[str] = set()
+    for _ in range(400):
+        _, _, _, _, info = env.step(np.tile(np.array([[0.0, 0.4]], np.float32), (2, 1)))
+        played |= {p for p in info["scenario_id"] if ".adv" in p}
+        time.sleep(0.001)
+    sampler.close()
+    counts = lib.counters()
+    assert len(played) >= 2 and counts["variants_played"] >= 2 and counts["episodes"] >= 4
+    assert set(sampler._pinned) <= set(info["scenario_id"])  # only the episodes still running hold their variant
