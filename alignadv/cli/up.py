@@ -8,6 +8,7 @@ with `--json` the summary is the one JSON document on stdout.
 from __future__ import annotations
 
 import contextlib
+import signal
 import time
 from datetime import datetime
 from pathlib import Path
@@ -37,6 +38,10 @@ def _table(stack: Stack) -> Table:
                 "generation_misses", "generator_variants")  # fmt: skip
         t.caption = "  ".join(f"{k}={lib[k]}" for k in keys if k in lib)
     return t
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt  # the same clean stop as Ctrl-C
 
 
 def _status_line(stack: Stack) -> str:
@@ -70,6 +75,10 @@ def up(
                    predictor=predictor, t_max=t_max, config=config, learner=not no_learner)  # fmt: skip
     opts.overrides = (*opts.overrides, *(overrides or []))
     stack = Stack(opts)
+    # Ctrl-C and SIGTERM stop everything, also when started from a process that ignores SIGINT (a child of a
+    # test runner or a shell's background job inherits SIG_IGN, and Python then installs no handler of its own)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _terminate)
     note = (lambda line: console.print(line)) if not json_output else (lambda line: None)
     result: dict[str, Any] | None = None
     try:
