@@ -10,7 +10,8 @@ Keys, under a prefix (default `alignadv:`; tests use their own so several librar
 - `weights:{version}` one `WeightVersion` message (ids, float64 weights, source, env steps) and `weights:current`
   the version number: a version is one value, written and made current in one script after its ids are
   checked, so `weights()` reads a complete version or none (DESIGN.md sketches a hash per version; one value
-  is 4x faster to publish for 2,300 ids and just as whole); the last `keep_versions` versions are kept;
+  publishes 2,298 ids in 7.8 ms at p50 against 20.1 ms as a hash, in two bench runs, and is just as whole); the
+  last `keep_versions` versions are kept;
 - `outcomes:{id}` capped list of `Outcome` messages, `context:{id}` an `ArrayMap`, `ego_prior:{base_id}` the
   last 5 ego trajectories (`NDArray` messages);
 - `counters` hash of named counts (episodes, fallbacks, ...) and `env_steps` (the learner's step counter).
