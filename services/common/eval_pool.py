@@ -27,6 +27,7 @@ from alignadv.errors import AlignADVError, CodecError
 from alignadv.expert.evaluate import Candidates, ExpertVerdicts
 from alignadv.scenario.codec import decode_eval_result, encode_eval_job, verdict_from_pb
 from alignadv.scenario.types import AdversarialVariant, Scenario, Verdict
+from services.common import heartbeat
 
 DEFAULT_PREFIX = "alignadv:"
 GROUP = "evaluators"
@@ -37,9 +38,9 @@ RESULT_TTL_S = 3600
 """How long a result key lives (s): longer than any client waits, so a late duplicate still finds it."""
 RESULTS_MAXLEN = 10_000
 """Approximate cap of the notification stream (`XADD MAXLEN ~`); results themselves live in their keys."""
-HEARTBEAT_TTL_S = 10
-"""s; a worker whose heartbeat key is older than this is not counted alive (key and JSON value follow
-`{prefix}heartbeat:{service}:{name}` = {pid, time, ...}, the form the launcher reads for every service)."""
+HEARTBEAT_TTL_S = heartbeat.TTL_S
+"""s; a worker whose heartbeat key is older than this is not counted alive (`services.common.heartbeat`: the
+key `{prefix}heartbeat:evaluator:{name}` = {pid, time, ...}, the form the launcher reads for every service)."""
 COUNTERS = "counters"
 """The shared counter hash (the library's `counters`): evaluator_jobs, evaluator_reclaimed, evaluator_errors."""
 
@@ -57,7 +58,7 @@ def result_key(prefix: str, job_id: str) -> str:
 
 
 def heartbeat_key(prefix: str, name: str) -> str:
-    return f"{prefix}heartbeat:evaluator:{name}"
+    return heartbeat.key(prefix, "evaluator", name)
 
 
 class EvaluatorUnavailableError(AlignADVError):

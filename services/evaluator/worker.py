@@ -11,8 +11,6 @@ that already has a result is only acknowledged (it ran elsewhere). A job that ca
 from __future__ import annotations
 
 import contextlib
-import json
-import os
 import sys
 import time
 from collections.abc import Callable
@@ -25,10 +23,10 @@ from alignadv.curriculum.redis_library import RedisLibrary
 from alignadv.expert.evaluate import evaluate
 from alignadv.scenario.codec import decode_eval_job, encode_eval_result
 from alignadv.scenario.types import AdversarialVariant, Scenario, Verdict
+from services.common import heartbeat
 from services.common.eval_pool import (
     COUNTERS,
     GROUP,
-    HEARTBEAT_TTL_S,
     JOB_FIELD,
     ensure_group,
     heartbeat_key,
@@ -108,8 +106,7 @@ class Worker:
 
     def heartbeat(self) -> None:
         """Set `{prefix}heartbeat:evaluator:{name}` = JSON {pid, time, jobs}, TTL `HEARTBEAT_TTL_S`."""
-        doc = {"pid": os.getpid(), "time": time.time(), "jobs": self._jobs_done}
-        self.client.set(heartbeat_key(self.config.prefix, self.config.name), json.dumps(doc), ex=HEARTBEAT_TTL_S)
+        heartbeat.beat(self.client, self.config.prefix, "evaluator", self.config.name, jobs=self._jobs_done)
 
     # one loop ----------------------------------------------------------------------------------
     def step(self) -> BatchReport:
