@@ -119,21 +119,13 @@ def rollout_states(
     obs_log: list[NDArray[np.float32]] = []
     active_log: list[NDArray[np.bool_]] = []
     ttc_log: list[NDArray[np.float32]] = []
-    act = bundle_policy(policy) if isinstance(policy, PolicyBundle) else policy
-
-    def recording(obs: NDArray[np.float32]) -> NDArray[np.float32]:
-        obs_log.append(np.array(obs, np.float32))
-        return act(obs)
 
     def note(info: Any, state: Any, pool: ScenarioPool) -> None:
         active_log.append(np.array(info.active))
         ttc_log.append(np.array(info.ttc, np.float32))
 
-    if isinstance(policy, PolicyBundle):
-        cfg = sim_config or SimConfig()
-        policy.check_obs_dim(ScenarioPool(scenarios[:1], cfg, resolve_observation(observation)).obs_dim,
-                             f"the observation preset {observation!r}")  # fmt: skip
-    state, pool = _drive(recording, scenarios, observation, sim_config, record_trace=False, on_step=note)
+    state, pool = _drive(policy, scenarios, observation, sim_config, record_trace=False, on_step=note,
+                         on_obs=lambda obs: obs_log.append(np.array(obs, np.float32)))  # fmt: skip
     obs, active, ttc = np.stack(obs_log, 1), np.stack(active_log, 1), np.stack(ttc_log, 1)  # [B, steps, ...]
     rows = episode_metrics(state).records(pool.ids)
     return [StateRecord(sid, obs[i, active[i]], ttc[i, active[i]], rows[i]) for i, sid in enumerate(pool.ids)]
@@ -142,10 +134,11 @@ def rollout_states(
 def _drive(
     policy: ActionFn | PolicyBundle, scenarios: Sequence[Scenario], observation: str, sim_config: SimConfig | None,
     *, record_trace: bool, on_step: Callable[[Any, Any, ScenarioPool], None] | None = None,
+    on_obs: Callable[[NDArray[np.float32]], None] | None = None,
 ) -> tuple[Any, ScenarioPool]:  # fmt: skip
     """One deterministic episode per scenario, all rows stepped together to the end: (final state, pool).
-    `on_step(info, state, pool)` runs after every step. A bundle whose observation size differs from the
-    preset's is refused (PolicyBundleError, one line)."""
+    `on_obs(obs)` sees every observation before the policy acts on it, `on_step(info, state, pool)` runs after
+    every step. A bundle whose observation size differs from the preset's is refused (PolicyBundleError)."""
     act = bundle_policy(policy) if isinstance(policy, PolicyBundle) else policy
     cfg = sim_config or SimConfig()
     pool = ScenarioPool(scenarios, cfg, resolve_observation(observation))
@@ -155,7 +148,10 @@ def _drive(
         policy.check_obs_dim(pool.obs_dim, f"the observation preset {observation!r}")
     state = core.reset(pool.batch, cfg, rows=np.arange(len(pool.ids), dtype=np.int32), record_trace=record_trace)
     while not state.done.all():
-        action = np.asarray(act(pool.observer(pool.batch, state)), np.float32).reshape(len(pool.ids), 2)
+        obs = pool.observer(pool.batch, state)
+        if on_obs is not None:
+            on_obs(obs)
+        action = np.asarray(act(obs), np.float32).reshape(len(pool.ids), 2)
         state, info = core.step(pool.batch, state, action, cfg)
         if on_step is not None:
             on_step(info, state, pool)
