@@ -271,7 +271,7 @@ def summary(stack: Stack) -> dict[str, Any]:
         raise RedisUnavailableError(f"could not read the library for the summary: {exc}") from None
     rc = [o.route_completion for os_ in outcomes.values() for o in os_]
     crash = [o.crash for os_ in outcomes.values() for o in os_]
-    live_variants = sum(1 for sid in ids if sid not in set(lib.bases("train")))
+    live_variants = len(ids) - len(lib.bases("train"))
     generated = int(counts.get("generator_variants", 0))
     return {
         "env_steps": lib.env_steps(),

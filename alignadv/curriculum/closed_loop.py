@@ -104,7 +104,7 @@ class ClosedLoopSampler(ScenarioSampler):
             if sid in pool or sid in self._variants:
                 ids.append(sid)
             elif pool:
-                item = self._variants.get(sid) or self._fetch_variant(sid)
+                item = self._fetch_variant(sid)
                 if item is not None and item.base_id in pool:
                     ids.append(sid)
         live = set(ids)

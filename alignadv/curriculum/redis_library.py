@@ -44,6 +44,8 @@ from alignadv.scenario.codec import (
 from alignadv.scenario.types import AdversarialVariant, Scenario
 
 DEFAULT_PREFIX = "alignadv:"
+_SCRIPT_IDS = 7000
+"""Ids the publish script checks itself (below Lua's unpack limit of 8,000 values)."""
 
 _ADD_BASE = """
 local p = ARGV[1]
@@ -256,16 +258,14 @@ class RedisLibrary:
         msg = pb.WeightVersion(source=source, env_steps=env_steps, ids=ids)
         msg.weights.CopyFrom(pb.NDArray.FromString(encode_array(w)))
         blob = msg.SerializeToString()
-        for start in range(0, max(len(ids), 1), 7000):  # Lua's unpack limit: check the ids in chunks, then publish
-            chunk = ids[start : start + 7000]
-            if start + 7000 < len(ids):
-                found = self._call(self.client.smismember, self._k("all"), chunk)
-                missing = [sid for sid, ok in zip(chunk, found, strict=True) if not ok]
-                if missing:
-                    raise LibraryError(f"weights for scenarios not in the library: {', '.join(missing[:5])}")
-                continue
-            return int(self._run("publish", [blob, str(self.keep_versions), *chunk]))
-        raise AssertionError("unreachable")
+        head, tail = ids[:-_SCRIPT_IDS], ids[-_SCRIPT_IDS:]  # the script checks at most Lua's unpack limit
+        for start in range(0, len(head), _SCRIPT_IDS):  # a larger version: check the rest here first
+            chunk = head[start : start + _SCRIPT_IDS]
+            found = self._call(self.client.smismember, self._k("all"), chunk)
+            missing = [sid for sid, ok in zip(chunk, found, strict=True) if not ok]
+            if missing:
+                raise LibraryError(f"weights for scenarios not in the library: {', '.join(missing[:5])}")
+        return int(self._run("publish", [blob, str(self.keep_versions), *tail]))
 
     def weights(self, version: int | None = None) -> WeightVersion | None:
         """The current weight version (or the kept `version`); None before the first one is published."""
