@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -15,6 +16,18 @@ from alignadv.curriculum.trigger import TriggerSchedule
 from alignadv.sim.envs import AlignADVVectorEnv
 from tests.unit.scenario.builders import make_scenario
 from tests.unit.sim.test_env_variants import braking_lead
+
+
+def _generator(lib: MemoryLibrary) -> Callable[[str], str]:
+    """A variant source in process: each request stores a new braking-lead variant of the base, returns its id."""
+    serial = itertools.count()
+
+    def request(base_id: str) -> str:
+        v = braking_lead(lib.scenario(base_id), f"{base_id}.adv{next(serial):03d}")  # type: ignore[arg-type]
+        lib.add_variant(v)
+        return v.id
+
+    return request
 
 
 def test_trigger_schedule_is_the_papers() -> None:
@@ -40,13 +53,7 @@ def test_the_closed_loop_over_a_library_in_a_real_env() -> None:
     for s in bases:
         lib.add_base(s, "train")
     lib.set_env_steps(10)
-    serial = itertools.count()
-
-    def request(base_id: str) -> str:
-        v = braking_lead(lib.scenario(base_id), f"{base_id}.adv{next(serial):03d}")  # type: ignore[arg-type]
-        lib.add_variant(v)
-        return v.id
-
+    request = _generator(lib)
     cfg = ClosedLoopConfig(sampler="uniform", trigger=TriggerSchedule(rho_min=0.0, kappa=1.0, t_max=1.0),
                            refresh_s=0.0)  # fmt: skip  # rho = 0 from step 1 on: every episode triggers
     sampler = ClosedLoopSampler(lib, cfg, request_variant=request)
@@ -95,13 +102,7 @@ def test_a_variant_evicted_while_it_is_played_plays_to_its_end() -> None:
     lib = MemoryLibrary(capacity=1)  # every new variant evicts the one before: played ones are evicted mid-episode
     lib.add_base(make_scenario(scenario_id="s0"), "train")
     lib.set_env_steps(10)
-    serial = itertools.count()
-
-    def request(base_id: str) -> str:
-        v = braking_lead(lib.scenario(base_id), f"{base_id}.adv{next(serial):03d}")  # type: ignore[arg-type]
-        lib.add_variant(v)
-        return v.id
-
+    request = _generator(lib)
     cfg = ClosedLoopConfig(sampler="uniform", trigger=TriggerSchedule(rho_min=0.0, kappa=1.0, t_max=1.0),
                            refresh_s=0.0)  # fmt: skip
     sampler = ClosedLoopSampler(lib, cfg, request_variant=request)

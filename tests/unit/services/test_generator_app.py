@@ -6,7 +6,6 @@ bad input answering a precise 4xx with its detail, never a 500 with a traceback.
 from __future__ import annotations
 
 import pickle
-import uuid
 from collections.abc import Iterator
 from typing import Any
 
@@ -25,31 +24,10 @@ from alignadv.scenario.unpickle import restricted_loads_dict
 from services.common.settings import ServiceSettings
 from services.generator.config import GeneratorConfig
 from services.generator.main import create_app
+from tests.unit.services.conftest import service_settings
 
 K = 4
 BASE = "syn-s0-00000-intersection"  # the first of synthesize(3, seed=0)
-
-
-@pytest.fixture(scope="module")
-def scenes() -> list[Scenario]:
-    return synthesize(3, seed=0)
-
-
-def _settings(url: str, **kw: Any) -> ServiceSettings:
-    return ServiceSettings(redis_url=url, library_prefix=f"t-{uuid.uuid4().hex[:10]}:", **kw)
-
-
-@pytest.fixture
-def settings(redis_server: Any) -> ServiceSettings:
-    return _settings(redis_server.url)
-
-
-@pytest.fixture
-def library(settings: ServiceSettings, scenes: list[Scenario]) -> RedisLibrary:
-    lib = RedisLibrary.from_url(settings.redis_url, prefix=settings.library_prefix)
-    for s in scenes:
-        lib.add_base(s, "train")
-    return lib
 
 
 def _client(settings: ServiceSettings) -> TestClient:
@@ -76,7 +54,7 @@ def test_health_ready_and_timing_header(client: TestClient) -> None:
 
 
 def test_readyz_is_503_naming_redis_when_it_is_unreachable(library: RedisLibrary) -> None:
-    with _client(_settings(f"redis://127.0.0.1:{free_port()}/0")) as c:
+    with _client(service_settings(f"redis://127.0.0.1:{free_port()}/0")) as c:
         assert c.get("/healthz").status_code == 200
         r = c.get("/readyz")
     assert r.status_code == 503
@@ -252,7 +230,7 @@ def test_upload_without_file_or_with_bad_fields_is_4xx(client: TestClient) -> No
 
 
 def test_oversized_upload_is_413(redis_server: Any, library: RedisLibrary) -> None:
-    settings = _settings(redis_server.url, max_upload_bytes=1000)
+    settings = service_settings(redis_server.url, max_upload_bytes=1000)
     with _client(settings) as c:
         r = c.post("/v1/generate", files={"file": ("big.pkl", b"x" * 2000)})
         assert r.status_code == 413
@@ -265,7 +243,7 @@ def test_oversized_upload_is_413(redis_server: Any, library: RedisLibrary) -> No
 
 
 def test_bearer_token_guards_generate_when_set(redis_server: Any, scenes: list[Scenario]) -> None:
-    settings = _settings(redis_server.url, api_token="s3cret")
+    settings = service_settings(redis_server.url, api_token="s3cret")
     lib = RedisLibrary.from_url(settings.redis_url, prefix=settings.library_prefix)
     lib.add_base(scenes[0], "train")
     with _client(settings) as c:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import uuid
 from collections.abc import Iterator
 from typing import Any
 
@@ -13,24 +12,10 @@ from fastapi.testclient import TestClient
 from alignadv.curriculum.library import Outcome
 from alignadv.curriculum.redis_library import RedisLibrary
 from alignadv.curriculum.samplers import static_score
-from alignadv.scenario.synth.generate import synthesize
 from alignadv.scenario.types import AdversarialVariant, Scenario
 from services.common.settings import ServiceSettings
 from services.predictor.main import create_app
-
-
-@pytest.fixture(scope="module")
-def scenes() -> list[Scenario]:
-    return synthesize(3, seed=0)
-
-
-def _settings(url: str, **kw: Any) -> ServiceSettings:
-    return ServiceSettings(redis_url=url, library_prefix=f"t-{uuid.uuid4().hex[:10]}:", **kw)
-
-
-@pytest.fixture
-def settings(redis_server: Any) -> ServiceSettings:
-    return _settings(redis_server.url)
+from tests.unit.services.conftest import service_settings
 
 
 def _variant(s: Scenario, vid: str) -> AdversarialVariant:
@@ -41,6 +26,7 @@ def _variant(s: Scenario, vid: str) -> AdversarialVariant:
 
 @pytest.fixture
 def library(settings: ServiceSettings, scenes: list[Scenario]) -> RedisLibrary:
+    """The shared scenes as bases, plus one variant and four outcomes of the first."""
     lib = RedisLibrary.from_url(settings.redis_url, prefix=settings.library_prefix)
     for s in scenes:
         lib.add_base(s, "train")
@@ -103,7 +89,7 @@ def test_bad_requests_are_4xx_with_detail(client: TestClient, body: dict[str, An
 
 
 def test_bearer_token_guards_predict_when_set(redis_server: Any) -> None:
-    with TestClient(create_app(_settings(redis_server.url, api_token="tok"))) as c:
+    with TestClient(create_app(service_settings(redis_server.url, api_token="tok"))) as c:
         r = c.post("/v1/predict", json={})
         assert r.status_code == 401 and r.json()["detail"].startswith("missing bearer token")
         assert c.post("/v1/predict", json={}, headers={"Authorization": "Bearer tok"}).status_code == 200
