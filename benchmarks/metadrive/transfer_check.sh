@@ -10,15 +10,11 @@
 # 5-10 minutes on a 2-core machine. Nothing is written outside the work folder and OUT.
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-ROOT="$(cd "$HERE/../.." && pwd)"
-PY="$ROOT/.venv/bin/python"
-MD="${METADRIVE_VENV:-$ROOT/benchmarks/.venv-metadrive}/bin/python"
+source "$HERE/venvs.sh" transfer_check
 SHARED="${ALIGNADV_SCENARIONET_DIR:-$ROOT/../shared/data/scenarionet}"
 DATA="${DATA:-$SHARED/waymo $SHARED/nuscenes}"
 CONSTS="${CONSTS:-0,0.5 0.05,0.3}"
 OUT="${OUT:-$ROOT/benchmarks/results/transfer.json}"
-[ -x "$PY" ] || { echo "transfer_check: no project venv at $PY (run make setup)" >&2; exit 2; }
-[ -x "$MD" ] || { echo "transfer_check: no MetaDrive venv at $MD (run bash benchmarks/metadrive/setup.sh)" >&2; exit 2; }
 if [ "$#" -eq 0 ]; then set -- "$ROOT/results/experts/e1" "$ROOT/results/experts/e2"; fi
 WORK="${WORK:-$(mktemp -d -t alignadv_transfer_XXXX)}"
 DATA_ARGS=(); for d in $DATA; do DATA_ARGS+=(--data "$d"); done

@@ -11,13 +11,9 @@
 # Needs the project venv (make setup) and the MetaDrive venv (bash benchmarks/metadrive/setup.sh).
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-ROOT="$(cd "$HERE/../.." && pwd)"
-PY="$ROOT/.venv/bin/python"
-MD="${METADRIVE_VENV:-$ROOT/benchmarks/.venv-metadrive}/bin/python"
+source "$HERE/venvs.sh" variant_check
 MODEL="${1:-$ROOT/results/generation/finetuned/finetuned.pt}"
 OUT="${OUT:-$ROOT/benchmarks/results/metadrive_variant_check.json}"
-[ -x "$PY" ] || { echo "variant_check: no project venv at $PY (run make setup)" >&2; exit 2; }
-[ -x "$MD" ] || { echo "variant_check: no MetaDrive venv at $MD (run bash benchmarks/metadrive/setup.sh)" >&2; exit 2; }
 WORK="$(mktemp -d -t alignadv_variants_XXXX)"
 trap 'rm -rf "$WORK"' EXIT
 cd "$ROOT"
