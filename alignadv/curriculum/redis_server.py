@@ -84,8 +84,12 @@ class EmbeddedRedis:
         ]  # fmt: skip
 
     def start(self, timeout_s: float = 10.0) -> EmbeddedRedis:
-        self.data_dir = Path(self.data_dir)
+        # Absolute: redis-server chdirs to --dir before it opens --logfile, so a relative log path would miss.
+        self.data_dir = Path(self.data_dir).resolve()
         self.data_dir.mkdir(parents=True, exist_ok=True)
+        if self.log_file is not None:
+            self.log_file = Path(self.log_file).resolve()
+            self.log_file.parent.mkdir(parents=True, exist_ok=True)
         if not self.port:
             self.port = free_port()
         self._proc = subprocess.Popen(self.command(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
