@@ -140,14 +140,19 @@ class Stack:
         self.env["ALIGNADV_PREDICTOR_URL"] = self.urls["predictor"]
         for svc in ("generator", "predictor"):
             self._wait_http(svc, "/readyz")
-        self._spawn("coordinator", self.command("coordinator", predictor_url=self.urls["predictor"],
-                                                every=self.opts.every, predictor=self.opts.predictor,
-                                                run_dir=self.run_dir / "coordinator"))  # fmt: skip
+        coordinator = self.command("coordinator", predictor_url=self.urls["predictor"], every=self.opts.every,
+                                   predictor=self.opts.predictor, run_dir=self.run_dir / "coordinator")  # fmt: skip
+        if self.opts.predictor == "capability":  # it scores the learner's newest exported policy
+            coordinator += ["--policy", str((self.run_dir / "learner").resolve())]
+        self._spawn("coordinator", coordinator)
         self._wait_heartbeat("coordinator", "coordinator", "coordinator-0")
         if self.opts.learner:
+            overrides = list(self.opts.overrides)
+            if self.opts.predictor == "capability" and not any(o.startswith("job.policy_every_steps=") for o in overrides):
+                overrides.append(f"job.policy_every_steps={self.opts.every}")  # a fresh policy for each re-weighting
             self._spawn("learner", self.command("learner", config=self.opts.config, run_dir=self.run_dir / "learner",
                                                 steps=self.opts.steps, sampler=self.opts.sampler,
-                                                t_max=self.opts.t_max, set=list(self.opts.overrides)))  # fmt: skip
+                                                t_max=self.opts.t_max, set=overrides))  # fmt: skip
         self._write_pids()
         return self
 

@@ -6,6 +6,8 @@ purpose only).
 
 from __future__ import annotations
 
+import json
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
@@ -19,6 +21,10 @@ app = typer.Typer(help="The capability predictor: probe states, fingerprints (pa
 
 RESULTS = Path("results/predictor")
 DEFAULT_POLICIES = ("results/rl/log_replay/bundle", "results/experts/e1/bundle", "results/experts/e2/bundle")
+EXPERTS = ("results/experts/e1/bundle", "results/experts/e2/bundle")
+PROBES = RESULTS / "probes" / "probes.npz"
+GENERATOR = Path("results/generation/finetuned/finetuned.pt")
+JsonFlag = Annotated[bool, typer.Option("--json", help="Print exactly one JSON document.")]
 
 
 def register(parent: typer.Typer) -> None:
@@ -73,4 +79,154 @@ def probes_command(
     err_console.print(
         f"{summary['m']} probe states ({summary['n_rep']} centroids + {summary['n_crit']} lowest-TTC, critical TTC "
         f"<= {summary['crit_ttc_max_s']:.2f} s) from {summary['d_state']} states -> {target}/probes.npz, probes.png"
+    )
+
+
+@app.command("dataset")
+def dataset_command(
+    run: Annotated[list[Path], typer.Option("--run", help="Training run folder with policies/ (repeatable).")],
+    n_base: Annotated[int, typer.Option(help="Base scenarios drawn from the synthesised training split.", min=1)] = 240,
+    n_adv: Annotated[int, typer.Option(help="Solvable adversarial variants of them.", min=0)] = 160,
+    seed: Annotated[int, typer.Option(help="Seed of the scenario draw.")] = 0,
+    probes: Annotated[Path, typer.Option(help="Probe states (alignadv predictor probes).")] = PROBES,
+    generator: Annotated[Path, typer.Option(help="Generator checkpoint for the variants.")] = GENERATOR,
+    out: Annotated[Path | None, typer.Option(help="Data set folder (default: runs/predictor/dataset).")] = None,
+    json_output: JsonFlag = False,
+) -> None:
+    """Build the offline data set of consecutive checkpoint pairs (resumes: finished checkpoints are kept)."""
+    from alignadv.cli.common import track
+    from alignadv.predictor.dataset import (
+        SCENARIOS_FILE, assemble, build_run, build_scenarios, checkpoints, load_scenarios, save_scenarios, summary,
+        write_json,
+    )  # fmt: skip
+    from alignadv.predictor.probes import ProbeSet
+    from alignadv.rl.bundle import PolicyBundle
+
+    target = out or resolve_path(get_settings().runs_dir) / "predictor" / "dataset"
+    target.mkdir(parents=True, exist_ok=True)
+    probe_set = ProbeSet.load(resolve_path(probes))
+    experts = [PolicyBundle.load(resolve_path(Path(p))) for p in EXPERTS]
+    runs = [checkpoints(resolve_path(r)) for r in run]
+    wanted = {"n_base": n_base, "n_adv": n_adv, "seed": seed, "generator": str(generator), "probes": probe_set.digest}
+    spec_file = target / "spec.json"
+    if spec_file.exists():
+        have = json.loads(spec_file.read_text())
+        if have != wanted:
+            diff = ", ".join(f"{k} {have.get(k)} -> {v}" for k, v in wanted.items() if have.get(k) != v)
+            raise DatasetError(f"{target} was built with other settings ({diff}); pass a new --out")
+    else:
+        write_json(spec_file, wanted)
+    scen_file = target / SCENARIOS_FILE
+    if scen_file.exists():
+        sset = load_scenarios(scen_file)
+    else:
+        if not json_output:
+            err_console.print(f"drawing {n_base} base scenarios and generating up to {n_adv} solvable variants ...")
+        sset = build_scenarios(n_base, n_adv, seed, resolve_path(generator))
+        save_scenarios(sset, scen_file)
+    total = sum(len(c) for c in runs)
+    if not json_output:
+        err_console.print(f"{len(sset.scenarios)} scenarios ({int(sset.is_adv.sum())} adversarial); "
+                          f"{total} checkpoints in {len(runs)} runs -> {target}")  # fmt: skip
+    built = 0
+
+    def steps() -> Iterator[bool]:
+        for ckpts in runs:
+            for _, fresh in build_run(ckpts, sset, probe_set, experts, target):
+                yield fresh
+
+    for fresh in track(steps(), total, "rolling out checkpoints", json_output):
+        built += int(fresh)
+    doc = summary(assemble(target, sset), sset) | {"out": str(target), "checkpoints_built": built,
+                                                   "checkpoints": total, "probes": probe_set.digest, "probe_m": probe_set.m}  # fmt: skip
+    write_json(target / "dataset.json", doc)
+    if json_output:
+        print_json(doc)
+        return
+    err_console.print(
+        f"{doc['pairs']} pairs, {doc['samples']} samples, positive rate {doc['positive_rate']:.3f} "
+        f"(base {doc['positive_rate_base']:.3f}, adversarial {doc['positive_rate_adv'] or 0:.3f}) -> {target}"
+    )
+
+
+def _dataset_dir(dataset: Path | None) -> Path:
+    path = dataset or resolve_path(get_settings().runs_dir) / "predictor" / "dataset"
+    if not (path / "dataset.json").is_file():
+        raise DatasetError(f"no built data set in {path} (alignadv predictor dataset --run RUN_DIR ...)")
+    return path
+
+
+def _out_dir(out: Path | None, publish: bool, name: str) -> Path:
+    if publish:
+        return resolve_path(RESULTS / name)
+    return out or resolve_path(get_settings().runs_dir) / "predictor" / name
+
+
+DatasetOpt = Annotated[Path | None, typer.Option(help="Data set folder (default: runs/predictor/dataset).")]
+PublishOpt = Annotated[bool, typer.Option("--publish", help="Write to results/predictor/... instead of runs/.")]
+
+
+@app.command("table3")
+def table3_command(
+    dataset: DatasetOpt = None,
+    variant: Annotated[list[str] | None, typer.Option("--variant", help="Model variants (default: all).")] = None,
+    seeds: Annotated[str, typer.Option(help="Training seeds, comma-separated.")] = "0,1,2",
+    epochs: Annotated[int, typer.Option(help="Training epochs (the best val-AUC epoch is kept).", min=1)] = 15,
+    batch_size: Annotated[int, typer.Option(help="Mini-batch size.", min=1)] = 256,
+    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
+    d_model: Annotated[int, typer.Option(help="Model width.", min=2)] = 64,
+    heads: Annotated[int, typer.Option(help="Attention heads.", min=1)] = 4,
+    dropout: Annotated[float, typer.Option(help="Dropout.", min=0.0, max=0.9)] = 0.1,
+    split_seed: Annotated[int, typer.Option(help="Seed of the pair split.")] = 0,
+    out: Annotated[Path | None, typer.Option(help="Output folder (default: runs/predictor/table3).")] = None,
+    publish: PublishOpt = False,
+    json_output: JsonFlag = False,
+) -> None:
+    """Table 3: the capability model, its variants and the heuristic baselines on held-out policy pairs."""
+    from alignadv.predictor.jobs import run_table3, table3_markdown
+    from alignadv.predictor.model import PredictorConfig
+    from alignadv.predictor.train import VARIANTS, TrainConfig
+
+    unknown = [v for v in variant or () if v not in VARIANTS]
+    if unknown:
+        raise DatasetError(f"unknown variant {unknown[0]} (known: {', '.join(VARIANTS)})")
+    try:
+        seed_list = [int(s) for s in seeds.split(",") if s.strip()]
+    except ValueError:
+        raise DatasetError(f"--seeds must be integers separated by commas, got {seeds!r}") from None
+    probes_dim = 2 * json.loads((_dataset_dir(dataset) / "dataset.json").read_text()).get("probe_m", 149)
+    base = PredictorConfig(fingerprint_dim=probes_dim, d_model=d_model, heads=heads, dropout=dropout)
+    target = _out_dir(out, publish, "table3")
+    log = None if json_output else (lambda line: err_console.print(line, highlight=False))
+    doc = run_table3(_dataset_dir(dataset), target, variants=variant or tuple(VARIANTS), seeds=seed_list, base=base,
+                     tc=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr), split_seed=split_seed, log=log)  # fmt: skip
+    doc["out"] = str(target)
+    if json_output:
+        print_json(doc)
+        return
+    err_console.print(table3_markdown(doc), highlight=False, markup=False)
+    err_console.print(f"-> {target}/table3.json, table3.md, radar_*.png, capability.pt")
+
+
+@app.command("fingerprints")
+def fingerprints_command(
+    dataset: DatasetOpt = None,
+    run: Annotated[str | None, typer.Option(help="Run whose checkpoints the heat map and t-SNE show.")] = None,
+    folds: Annotated[int, typer.Option(help="Cross-validation folds over policies.", min=2)] = 5,
+    out: Annotated[Path | None, typer.Option(help="Output folder (default: runs/predictor/fingerprint).")] = None,
+    publish: PublishOpt = False,
+    json_output: JsonFlag = False,
+) -> None:
+    """The fingerprint figures and the fingerprint-only MLP that regresses each policy's success rate (MAE)."""
+    from alignadv.predictor.jobs import run_fingerprint_study
+
+    target = _out_dir(out, publish, "fingerprint")
+    doc = run_fingerprint_study(_dataset_dir(dataset), target, folds=folds, trajectory_run=run)
+    doc["out"] = str(target)
+    if json_output:
+        print_json(doc)
+        return
+    err_console.print(
+        f"{doc['policies']} policies, {folds}-fold MAE {doc['mae']:.4f} (predicting the mean: "
+        f"{doc['mae_predict_mean']:.4f}) -> {target}/fingerprint_*.png, fingerprint.json"
     )

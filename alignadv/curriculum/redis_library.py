@@ -304,6 +304,11 @@ class RedisLibrary:
         blob = self._call(self.client.get, self._k("context", scenario_id))
         return None if blob is None else decode_array_map(blob)
 
+    def contexts_many(self, scenario_ids: tuple[str, ...] | list[str]) -> dict[str, Mapping[str, NDArray[Any]] | None]:
+        """The rollout contexts of many scenarios in one round trip (the capability predictor's inputs)."""
+        blobs = self._call(self.client.mget, [self._k("context", sid) for sid in scenario_ids]) if scenario_ids else []
+        return {sid: None if b is None else decode_array_map(b) for sid, b in zip(scenario_ids, blobs, strict=True)}
+
     def push_ego_trajectory(self, base_id: str, trajectory: NDArray[np.float32]) -> None:
         traj = np.asarray(trajectory, np.float32)
         if traj.ndim != 2 or traj.shape[1] < 2:

@@ -2,17 +2,19 @@
 
 A `Predictor` maps `PredictorInputs` (plain data: the ids, per-id recent success lists, per-id static
 complexity scores, optionally the policy) to p̂ in [0, 1] per id. Each declares what it `needs`, so a caller
-(the predictor service) fetches only that from the library. This issue ships the history and static
-baselines (`baselines.py`); the capability model registers here later without changing the API. Its inputs so
-far: the probe states S_probe (`probes.py`) and behavioural fingerprints (`fingerprint.py`).
+(the predictor service) fetches only that from the library. The history and static baselines (`baselines.py`) and the
+capability model (`capability.py`: probes, fingerprints, context features, C_ω, trained on the offline data set of
+`dataset.py` by `train.py`, evaluated by `jobs.py`).
 Nothing here imports a service library or the curriculum (same layer); no I/O.
 """
 
 from alignadv.predictor.base import PREDICTORS, Predictor, PredictorError, PredictorInputs, make_predictor
 from alignadv.predictor.baselines import HistoryPredictor, StaticPredictor
+from alignadv.predictor.capability import CapabilityPredictor
 
 __all__ = [
     "PREDICTORS",
+    "CapabilityPredictor",
     "HistoryPredictor",
     "Predictor",
     "PredictorError",

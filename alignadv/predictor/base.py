@@ -8,7 +8,7 @@ from typing import Any, ClassVar, Literal, Protocol
 
 from alignadv.errors import AlignADVError
 
-Need = Literal["history", "static_score", "policy"]
+Need = Literal["history", "static_score", "policy", "context"]
 
 
 class PredictorError(AlignADVError, ValueError):
@@ -24,13 +24,16 @@ class PredictorInputs:
     ids:           the scenario ids to predict, in order.
     successes:     id -> success flags of its recorded episodes, oldest first (missing id: never played).
     static_scores: id -> `static_score` (>= 1, higher = busier / closer to conflict).
-    policy:        the policy under evaluation (a `PolicyBundle`), for predictors that roll it out.
+    policy:        the policy under evaluation (a `PolicyBundle`), for predictors that read it.
+    contexts:      id -> its rollout context (`curriculum.context.episode_context` arrays: states float32[L, D],
+                   mask bool[L], ...) or None when neither it nor (for a variant) its base was played yet.
     """
 
     ids: tuple[str, ...]
     successes: Mapping[str, Sequence[bool]] = field(default_factory=dict)
     static_scores: Mapping[str, float] = field(default_factory=dict)
     policy: Any | None = None
+    contexts: Mapping[str, Mapping[str, Any] | None] = field(default_factory=dict)
 
 
 class Predictor(Protocol):

@@ -3,7 +3,10 @@
 The predictors and their rules live in `alignadv.predictor` (a registry); this shell reads their plain inputs
 from the library: the success flags of each id's recorded outcomes (one round trip for all ids on Redis), the
 static score of each id (`curriculum.samplers.static_score`, cached: library scenarios never change), the
-policy bundle when a predictor rolls one out. Counts `predictor_requests` in the library.
+policy bundle when a predictor reads one (loaded once per policy version: folder and weights-file time), the
+rollout contexts of the ids (one round trip on Redis; a variant never played reads its base's). Predictor
+instances are kept between requests (the capability model loads its model and expert critics once). Counts
+`predictor_requests` in the library.
 """
 
 from __future__ import annotations
@@ -26,10 +29,12 @@ class PredictorService:
         self.library = library
         self._scores: dict[str, float] = {}
         self._lock = threading.Lock()
+        self._predictors: dict[str, Any] = {}
+        self._policies: dict[tuple[str, float], Any] = {}
 
     def predict(self, req: PredictRequest) -> PredictResponse:
         t0 = time.perf_counter()
-        predictor = make_predictor(req.predictor)
+        predictor = self._predictor(req.predictor)
         self.library.count("predictor_requests")
         split_ids = self.library.ids(req.split)
         if req.scenario_ids is None:
@@ -46,6 +51,7 @@ class PredictorService:
             successes=self._successes(ids) if "history" in predictor.needs else {},
             static_scores=self._static_scores(ids) if "static_score" in predictor.needs else {},
             policy=self._policy(req) if "policy" in predictor.needs else None,
+            contexts=self._contexts(ids) if "context" in predictor.needs else {},
         )
         p_hat = predictor.predict(inputs)
         return PredictResponse(predictor=req.predictor, p_hat=p_hat, n=len(p_hat), seconds=time.perf_counter() - t0)
@@ -74,9 +80,36 @@ class PredictorService:
             out[sid] = cached
         return out
 
+    def _predictor(self, name: str) -> Any:
+        with self._lock:
+            if name not in self._predictors:
+                self._predictors[name] = make_predictor(name)
+            return self._predictors[name]
+
+    def _contexts(self, ids: tuple[str, ...]) -> dict[str, Any]:
+        many = getattr(self.library, "contexts_many", None)
+        rows = dict(many(list(ids)) if many is not None else {sid: self.library.context(sid) for sid in ids})
+        missing = [sid for sid in ids if rows[sid] is None]
+        bases: dict[str, str] = {}
+        for sid in missing:
+            item = self.library.scenario(sid)
+            if isinstance(item, AdversarialVariant):
+                bases[sid] = item.base_id
+        if bases:
+            wanted = sorted(set(bases.values()))
+            found = dict(many(wanted) if many is not None else {b: self.library.context(b) for b in wanted})
+            rows.update({sid: found.get(b) for sid, b in bases.items()})
+        return rows
+
     def _policy(self, req: PredictRequest) -> Any:
         if req.policy is None:
             raise PredictorError(f"predictor '{req.predictor}' needs a policy (a policy bundle folder)")
+        from alignadv.predictor.capability import newest_policy
         from alignadv.rl.bundle import PolicyBundle
 
-        return PolicyBundle.load(req.policy)
+        folder = newest_policy(req.policy)
+        key = (str(folder), (folder / "weights.pt").stat().st_mtime if (folder / "weights.pt").exists() else 0.0)
+        with self._lock:
+            if key not in self._policies:
+                self._policies = {key: PolicyBundle.load(folder)}  # one policy version at a time
+            return self._policies[key]

@@ -93,3 +93,30 @@ def test_bearer_token_guards_predict_when_set(redis_server: Any) -> None:
         r = c.post("/v1/predict", json={})
         assert r.status_code == 401 and r.json()["detail"].startswith("missing bearer token")
         assert c.post("/v1/predict", json={}, headers={"Authorization": "Bearer tok"}).status_code == 200
+
+
+def test_capability_reads_contexts_and_a_variant_falls_back_to_its_base(
+    client: TestClient, library: RedisLibrary, scenes: list[Scenario], tmp_path: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from alignadv.curriculum.context import episode_context
+    from alignadv.sim.sampler import EpisodeRecord
+    from tests.unit.predictor.test_dataset import BUNDLES, _tiny_model
+
+    monkeypatch.setenv("ALIGNADV_CAPABILITY_MODEL", str(_tiny_model(tmp_path / "m.pt")))
+    rng = np.random.default_rng(0)
+    t = 30
+    record = EpisodeRecord(scenario_id=scenes[0].id, base_id=scenes[0].id, metrics={}, ego_xy=np.zeros((t, 2), np.float32),
+                           ego_heading=np.zeros(t, np.float32), ttc=rng.uniform(0.5, 5, t).astype(np.float32),
+                           obs=rng.uniform(-1, 1, (t, 112)).astype(np.float32))  # fmt: skip
+    library.set_context(scenes[0].id, episode_context(record))
+    body = {"predictor": "capability", "policy": str(BUNDLES[0].parent)}  # the run folder: its bundle/ is no step
+    r = client.post("/v1/predict", json=body)
+    assert r.status_code == 422 and "no policy bundle at" in r.json()["detail"]
+    r = client.post("/v1/predict", json={"predictor": "capability", "policy": str(BUNDLES[0])})
+    assert r.status_code == 200, r.text
+    p = r.json()["p_hat"]
+    assert p[f"{scenes[0].id}.v1"] == pytest.approx(p[scenes[0].id])  # the variant reads its base's context
+    assert p[scenes[1].id] == 0.5 and p[scenes[2].id] == 0.5  # never played: the prior
+    assert p[scenes[0].id] != 0.5
+    r = client.post("/v1/predict", json={"predictor": "capability"})
+    assert r.status_code == 422 and "needs a policy" in r.json()["detail"]
