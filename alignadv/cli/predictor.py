@@ -230,3 +230,37 @@ def fingerprints_command(
         f"{doc['policies']} policies, {folds}-fold MAE {doc['mae']:.4f} (predicting the mean: "
         f"{doc['mae_predict_mean']:.4f}) -> {target}/fingerprint_*.png, fingerprint.json"
     )
+
+
+@app.command("sweep")
+def sweep_command(
+    dataset: DatasetOpt = None,
+    d_model: Annotated[str, typer.Option(help="Widths to try, comma-separated.")] = "32,64,128",
+    dropout: Annotated[str, typer.Option(help="Dropouts to try, comma-separated.")] = "0.1,0.2",
+    heads: Annotated[int, typer.Option(help="Attention heads.", min=1)] = 4,
+    epochs: Annotated[int, typer.Option(help="Training epochs.", min=1)] = 15,
+    split_seed: Annotated[int, typer.Option(help="Seed of the pair split.")] = 0,
+    out: Annotated[Path | None, typer.Option(help="Output folder (default: runs/predictor/sweep).")] = None,
+    publish: PublishOpt = False,
+    json_output: JsonFlag = False,
+) -> None:
+    """Choose d_model and dropout on the validation pairs (the test pairs stay untouched)."""
+    from alignadv.predictor.jobs import run_sweep
+    from alignadv.predictor.train import TrainConfig
+
+    try:
+        widths, drops = [int(x) for x in d_model.split(",")], [float(x) for x in dropout.split(",")]
+    except ValueError:
+        raise DatasetError("--d-model takes integers and --dropout numbers, separated by commas") from None
+    folder = _dataset_dir(dataset)
+    dim = 2 * json.loads((folder / "dataset.json").read_text()).get("probe_m", 149)
+    target = _out_dir(out, publish, "sweep")
+    log = None if json_output else (lambda line: err_console.print(line, highlight=False))
+    doc = run_sweep(folder, target, d_models=widths, dropouts=drops, heads=heads, tc=TrainConfig(epochs=epochs),
+                    split_seed=split_seed, fingerprint_dim=dim, log=log)  # fmt: skip
+    doc["out"] = str(target)
+    if json_output:
+        print_json(doc)
+        return
+    c = doc["chosen"]
+    err_console.print(f"chosen: d_model {c['d_model']}, dropout {c['dropout']} (val AUC {c['val_auc']:.4f}) -> {target}")

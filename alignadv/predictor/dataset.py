@@ -89,12 +89,13 @@ def build_scenarios(n_base: int, n_adv: int, seed: int, generator: str | Path,
     """`n_base` training-split scenarios (a seeded draw) and solvable variants of up to `n_adv` of them."""
     from alignadv.generator.generate import generate
     from alignadv.generator.train import load_model
-    from alignadv.scenario.synth.default_set import synth_split
+    from alignadv.scenario.synth.default_set import synth_split, synth_split_ids
     from alignadv.scenario.types import apply_variant
 
-    pool = synth_split(480, 0, "train")
+    pool = sorted(synth_split_ids(480, 0)["train"])
     rng = np.random.default_rng(seed)
-    bases = [pool[i] for i in sorted(rng.choice(len(pool), size=min(n_base, len(pool)), replace=False))]
+    chosen = {pool[i] for i in rng.choice(len(pool), size=min(n_base, len(pool)), replace=False)}
+    bases = synth_split(480, 0, "train", only=chosen)  # only the drawn ones are synthesised
     model = load_model(generator)
     variants: list[AdversarialVariant] = []
     picks = [bases[i] for i in rng.permutation(len(bases))]

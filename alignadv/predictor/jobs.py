@@ -89,6 +89,29 @@ def run_table3(dataset: Path, out: Path, *, variants: Sequence[str] = tuple(VARI
     return doc
 
 
+def run_sweep(dataset: Path, out: Path, *, d_models: Sequence[int], dropouts: Sequence[float], heads: int = 4,
+              tc: TrainConfig | None = None, split_seed: int = 0, fingerprint_dim: int = 298,
+              log: Callable[[str], None] | None = None) -> dict[str, Any]:  # fmt: skip
+    """The sizes the paper leaves open, chosen on validation only: the full model for each (d_model, dropout),
+    its best val AUC; the test pairs are not touched. Writes sweep.json; returns it with the choice."""
+    tc = tc or TrainConfig()
+    parts = split_samples(load_samples(dataset), split_seed)
+    rows = []
+    for d in d_models:
+        for p in dropouts:
+            cfg = PredictorConfig(fingerprint_dim=fingerprint_dim, d_model=d, heads=heads, dropout=p)
+            ckpt, history = fit(parts["train"], parts["val"], cfg, tc)
+            rows.append({"d_model": d, "dropout": p, "heads": heads, "val_auc": ckpt.meta["best_val_auc"],
+                         "best_epoch": ckpt.meta["best_epoch"],
+                         "epoch_s": float(np.mean([h["seconds"] for h in history]))})  # fmt: skip
+            if log is not None:
+                log(f"d_model {d}, dropout {p}: val AUC {rows[-1]['val_auc']:.4f} (epoch {rows[-1]['best_epoch']})")
+    best = max(rows, key=lambda r: r["val_auc"])
+    doc = {"rows": rows, "chosen": best, "split_seed": split_seed, "train": tc.__dict__}
+    _write(out / "sweep.json", doc)
+    return doc
+
+
 def table3_markdown(doc: dict[str, Any]) -> str:
     head = "| variant | best acc. | AUC | AP (neg.) | AP (pos.) | Prec@Top10% neg. |\n|---|---|---|---|---|---|\n"
     lines = []
@@ -137,7 +160,7 @@ def run_fingerprint_study(dataset: Path, out: Path, *, folds: int = 5, seed: int
     y = np.array([r["success_rate"] for r in rows])
     pred = np.zeros_like(y)
     for tr, te in KFold(folds, shuffle=True, random_state=seed).split(f):
-        reg = make_pipeline(StandardScaler(), MLPRegressor((64, 32), alpha=1e-2, max_iter=3000, random_state=seed))
+        reg = make_pipeline(StandardScaler(), MLPRegressor(hidden_layer_sizes=(64, 32), alpha=1e-2, max_iter=3000, random_state=seed))
         reg.fit(f[tr], y[tr])
         pred[te] = reg.predict(f[te])
     mae = float(np.abs(pred - y).mean())

@@ -20,11 +20,14 @@ def synth_split_ids(n: int, seed: int) -> dict[str, list[str]]:
     return stratified_split(ids, schedule, split_sizes(n)[1], seed)
 
 
-def synth_split(n: int, seed: int, split: str | None) -> list[Scenario]:
-    """The scenarios of one split of `synthesize(n, seed)` (only those are synthesised), in id order."""
+def synth_split(n: int, seed: int, split: str | None, only: set[str] | None = None) -> list[Scenario]:
+    """The scenarios of one split of `synthesize(n, seed)` (only those are synthesised; with `only`, only those
+    ids of it), in id order."""
     cfg = SynthConfig(n=n, seed=seed)
     schedule = family_schedule(n, dict(cfg.family_weights), seed)
     wanted = set(synth_split_ids(n, seed)[split]) if split is not None else None
+    if only is not None:
+        wanted = (wanted if wanted is not None else set(only)) & set(only)
     tasks = [(i, f) for i, f in enumerate(schedule) if wanted is None or scenario_id(seed, i, f) in wanted]
     return [x.scenario for x in sorted(synthesize_indices(tasks, cfg), key=lambda x: x.scenario.id)]
 
