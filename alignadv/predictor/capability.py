@@ -42,6 +42,15 @@ def newest_policy(path: str | Path) -> Path:
     raise PredictorError(f"no policy bundle at {p} (a bundle folder, or a run folder with policies/step_N)")
 
 
+def newest_step(path: str | Path) -> int | None:
+    """The env-step count of the newest `step_N` policy under a run folder (None: none yet, or a plain bundle)."""
+    try:
+        found = newest_policy(path)
+    except PredictorError:
+        return None
+    return int(found.name.split("_")[1]) if found.name.startswith("step_") else None
+
+
 @register
 class CapabilityPredictor:
     """p̂ from the trained capability model (module docstring)."""

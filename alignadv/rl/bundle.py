@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -102,10 +103,17 @@ def export_bundle(
         "action_space": space_to_json(action_space),
         "meta": dict(meta or {}),
     }
-    out.mkdir(parents=True, exist_ok=True)
-    torch.save(weights, out / WEIGHTS_FILE)
-    (out / BUNDLE_FILE).write_text(json.dumps(doc, indent=2, default=str) + "\n")
-    PolicyBundle.load(out)  # fail now, not in the consumer, if the bundle does not rebuild
+    # Written beside, checked, then renamed into place: a reader (the predictor server scoring a learner's newest
+    # policies/step_N) never sees a half-written bundle.
+    tmp = out.with_name(f".{out.name}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    torch.save(weights, tmp / WEIGHTS_FILE)
+    (tmp / BUNDLE_FILE).write_text(json.dumps(doc, indent=2, default=str) + "\n")
+    PolicyBundle.load(tmp)  # fail now, not in the consumer, if the bundle does not rebuild
+    if out.exists():
+        shutil.rmtree(out)
+    tmp.rename(out)
     return out
 
 

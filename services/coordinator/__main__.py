@@ -67,6 +67,25 @@ def publish(library: RedisLibrary, p_hat: dict[str, float], split: str, source: 
     raise AssertionError("unreachable")
 
 
+def _policy_ready(policy: str, step: int, poll_s: float, stop: dict[str, bool], wait_s: float = 300.0) -> bool:
+    """For a learner's run folder: wait (up to `wait_s`) until it exported a policy at >= `step` env steps, so the
+    predictor scores the policy of this re-weighting point, not the previous one. A bundle folder is ready."""
+    from alignadv.predictor.capability import newest_step
+
+    if (Path(policy) / "bundle.json").is_file():
+        return True
+    deadline = time.monotonic() + wait_s
+    while not stop["now"] and time.monotonic() < deadline:
+        have = newest_step(policy)
+        if have is not None and have >= step:
+            return True
+        time.sleep(poll_s)
+    if not stop["now"]:
+        print(f"coordinator: no policy at >= {step} env steps under {policy} after {wait_s:.0f} s; scoring the "
+              "newest there is", file=sys.stderr, flush=True)  # fmt: skip
+    return not stop["now"]
+
+
 @app.command()
 def main(
     predictor_url: Annotated[str, typer.Option(envvar="ALIGNADV_PREDICTOR_URL", help="predictor server")],
@@ -112,6 +131,8 @@ def main(
             if steps < state["next_at"]:
                 time.sleep(poll_s)
                 continue
+            if policy is not None and not _policy_ready(policy, state["next_at"], poll_s, stop):
+                continue  # a learner's run folder without the policy of this re-weighting point yet
             t0 = time.perf_counter()
             reply = client.predict(scenario_ids=None, split=split, predictor=predictor, policy=policy)
             p_hat = {str(k): float(v) for k, v in reply["p_hat"].items()}

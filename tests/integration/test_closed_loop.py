@@ -153,3 +153,32 @@ def test_up_starts_every_service_and_ctrl_c_stops_them_all(tmp_path: Path) -> No
         alive = {n: p for n, p in alive.items() if Path(f"/proc/{p}").exists()}
     assert not alive, f"still running after Ctrl-C: {alive}"
     assert (run / "redis" / "appendonly.aof").exists() or any((run / "redis").glob("appendonly*"))
+
+
+@pytest.mark.slow
+def test_the_coordinator_reweights_with_the_capability_model_on_the_learners_policy(tmp_path: Path) -> None:
+    from tests.unit.predictor.test_dataset import _tiny_model
+
+    port = free_port()
+    redis = EmbeddedRedis(tmp_path / "redis", port=port).start()
+    env = os.environ | {"REDIS_URL": redis.url, "ALIGNADV_CAPABILITY_MODEL": str(_tiny_model(tmp_path / "m.pt"))}
+    cmd = [str(ALIGNADV), "up", "--run-dir", str(tmp_path / "up"), "--steps", "1600", "--every", "700",
+           "--t-max", "900", "--evaluators", "1", "--predictor", "capability", *SMALL, *SHORT,
+           "--until-learner-done", "--json"]  # fmt: skip
+    try:
+        out = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+        assert out.returncode == 0, out.stderr[-3000:]
+        lib = RedisLibrary.from_url(redis.url)
+        w = lib.weights()
+        assert w is not None and w.source.startswith("capability@"), w
+        policies = sorted((tmp_path / "up" / "learner" / "policies").glob("step_*"))
+        steps = [int(p.name.split("_")[1]) for p in policies]  # exported at the training iteration crossing 700
+        assert len(steps) >= 2 and steps[0] >= 700
+        played = [sid for sid in lib.ids("train") if lib.context(sid) is not None]
+        assert played, "the learner wrote no contexts"
+        # scored scenarios got the model's p̂, so their weights differ from the prior's uniform share
+        assert len(set(round(v, 9) for v in w.weights.values())) > 1
+        coord = (tmp_path / "up" / "logs" / "coordinator.log").read_text()
+        assert '"env_steps"' in coord and "Traceback" not in coord
+    finally:
+        redis.stop()
