@@ -148,7 +148,9 @@ class Stack:
         self._wait_heartbeat("coordinator", "coordinator", "coordinator-0")
         if self.opts.learner:
             overrides = list(self.opts.overrides)
-            if self.opts.predictor == "capability" and not any(o.startswith("job.policy_every_steps=") for o in overrides):
+            if self.opts.predictor == "capability" and not any(
+                o.startswith("job.policy_every_steps=") for o in overrides
+            ):
                 overrides.append(f"job.policy_every_steps={self.opts.every}")  # a fresh policy for each re-weighting
             self._spawn("learner", self.command("learner", config=self.opts.config, run_dir=self.run_dir / "learner",
                                                 steps=self.opts.steps, sampler=self.opts.sampler,

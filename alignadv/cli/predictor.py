@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -82,6 +82,22 @@ def probes_command(
     )
 
 
+def _solvable_variants(model_path: Path) -> Any:
+    """The data set's variant maker: the generator's solvable variant of each scenario that has an adversary."""
+    from alignadv.generator.features import adversary_of
+    from alignadv.generator.generate import generate
+    from alignadv.generator.train import load_model
+    from alignadv.scenario.types import AdversarialVariant, Scenario
+
+    model = load_model(model_path)
+
+    def make(batch: list[Scenario]) -> list[AdversarialVariant | None]:
+        ok = [s for s in batch if adversary_of(s, model.fcfg) is not None]
+        return [g.variant for g in generate(ok, model, "solvable", id_prefix="ds")]
+
+    return make
+
+
 @app.command("dataset")
 def dataset_command(
     run: Annotated[list[Path], typer.Option("--run", help="Training run folder with policies/ (repeatable).")],
@@ -96,7 +112,14 @@ def dataset_command(
     """Build the offline data set of consecutive checkpoint pairs (resumes: finished checkpoints are kept)."""
     from alignadv.cli.common import track
     from alignadv.predictor.dataset import (
-        SCENARIOS_FILE, assemble, build_run, build_scenarios, checkpoints, load_scenarios, save_scenarios, summary,
+        SCENARIOS_FILE,
+        assemble,
+        build_run,
+        build_scenarios,
+        checkpoints,
+        load_scenarios,
+        save_scenarios,
+        summary,
         write_json,
     )  # fmt: skip
     from alignadv.predictor.probes import ProbeSet
@@ -122,7 +145,8 @@ def dataset_command(
     else:
         if not json_output:
             err_console.print(f"drawing {n_base} base scenarios and generating up to {n_adv} solvable variants ...")
-        sset = build_scenarios(n_base, n_adv, seed, resolve_path(generator))
+        sset = build_scenarios(n_base, n_adv, seed, _solvable_variants(resolve_path(generator)),
+                               meta={"generator": str(generator)})  # fmt: skip
         save_scenarios(sset, scen_file)
     total = sum(len(c) for c in runs)
     if not json_output:
@@ -137,8 +161,9 @@ def dataset_command(
 
     for fresh in track(steps(), total, "rolling out checkpoints", json_output):
         built += int(fresh)
-    doc = summary(assemble(target, sset), sset) | {"out": str(target), "checkpoints_built": built,
-                                                   "checkpoints": total, "probes": probe_set.digest, "probe_m": probe_set.m}  # fmt: skip
+    extra = {"out": str(target), "checkpoints_built": built, "checkpoints": total, "probes": probe_set.digest,
+             "probe_m": probe_set.m}  # fmt: skip
+    doc = summary(assemble(target, sset), sset) | extra
     write_json(target / "dataset.json", doc)
     if json_output:
         print_json(doc)
@@ -171,7 +196,7 @@ def table3_command(
     dataset: DatasetOpt = None,
     variant: Annotated[list[str] | None, typer.Option("--variant", help="Model variants (default: all).")] = None,
     seeds: Annotated[str, typer.Option(help="Training seeds, comma-separated.")] = "0,1,2",
-    epochs: Annotated[int, typer.Option(help="Training epochs (the best val-AUC epoch is kept).", min=1)] = 15,
+    epochs: Annotated[int, typer.Option(help="Training epochs (the best val-AUC epoch is kept).", min=1)] = 8,
     batch_size: Annotated[int, typer.Option(help="Mini-batch size.", min=1)] = 256,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
     d_model: Annotated[int, typer.Option(help="Model width.", min=2)] = 64,
@@ -198,8 +223,9 @@ def table3_command(
     base = PredictorConfig(fingerprint_dim=probes_dim, d_model=d_model, heads=heads, dropout=dropout)
     target = _out_dir(out, publish, "table3")
     log = None if json_output else (lambda line: err_console.print(line, highlight=False))
+    tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr)
     doc = run_table3(_dataset_dir(dataset), target, variants=variant or tuple(VARIANTS), seeds=seed_list, base=base,
-                     tc=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr), split_seed=split_seed, log=log)  # fmt: skip
+                     tc=tc, split_seed=split_seed, log=log)  # fmt: skip
     doc["out"] = str(target)
     if json_output:
         print_json(doc)
@@ -238,7 +264,7 @@ def sweep_command(
     d_model: Annotated[str, typer.Option(help="Widths to try, comma-separated.")] = "32,64,128",
     dropout: Annotated[str, typer.Option(help="Dropouts to try, comma-separated.")] = "0.1,0.2",
     heads: Annotated[int, typer.Option(help="Attention heads.", min=1)] = 4,
-    epochs: Annotated[int, typer.Option(help="Training epochs.", min=1)] = 15,
+    epochs: Annotated[int, typer.Option(help="Training epochs.", min=1)] = 5,
     split_seed: Annotated[int, typer.Option(help="Seed of the pair split.")] = 0,
     out: Annotated[Path | None, typer.Option(help="Output folder (default: runs/predictor/sweep).")] = None,
     publish: PublishOpt = False,
@@ -263,4 +289,6 @@ def sweep_command(
         print_json(doc)
         return
     c = doc["chosen"]
-    err_console.print(f"chosen: d_model {c['d_model']}, dropout {c['dropout']} (val AUC {c['val_auc']:.4f}) -> {target}")
+    err_console.print(
+        f"chosen: d_model {c['d_model']}, dropout {c['dropout']} (val AUC {c['val_auc']:.4f}) -> {target}"
+    )

@@ -57,7 +57,12 @@ def up(
     steps: Annotated[int, typer.Option(help="learner env steps")] = 100_000,
     every: Annotated[int, typer.Option(help="N_eval: env steps between re-weightings (paper: 25000)")] = 25_000,
     sampler: Annotated[str, typer.Option(help="curriculum sampler of the learner")] = "capability",
-    predictor: Annotated[str, typer.Option(help="predictor the coordinator asks (history, static, capability: the trained model on the learner's newest policy)")] = "history",
+    predictor: Annotated[
+        str,
+        typer.Option(
+            help="predictor the coordinator asks (history, static, capability: the model on the learner's policy)"
+        ),
+    ] = "history",
     t_max: Annotated[float, typer.Option(help="T_max of the trigger schedule (paper: 1e6)")] = 1e6,
     config: Annotated[str, typer.Option(help="the learner's TD3 job config")] = "configs/td3_log_replay.yaml",
     overrides: Annotated[

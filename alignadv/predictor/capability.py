@@ -1,12 +1,12 @@
 """The capability predictor as a registered `Predictor` ("capability"): p̂ = C_ω(f_θ, a_ctx, q_ctx, u_ctx).
 
 Loaded once: the trained model (`train.CapabilityCheckpoint`; default `$ALIGNADV_CAPABILITY_MODEL`, else the
-published `results/predictor/table3/capability.pt`), the probe states and the two expert bundles. Per policy version (a `PolicyBundle`, cached by
-its folder and weights-file time): the fingerprint on the probes. Per request: every id's context — its own,
-or for a variant never played its base's (same map and opening, the learner writes both) — stacked into one
-batch, the features (`features.context_features`: one actor and three twin-critic passes over all states) and
-one model pass. An id with no context at all (nor its base) gets `prior` (0.5, the history baseline's rule
-for an unplayed scenario); how many did is in `last_counts`.
+published `results/predictor/table3/capability.pt`), the probe states and the two expert bundles. Per policy
+version (the server caches the `PolicyBundle` by folder and weights-file time): the fingerprint on the probes.
+Per request: every id's context — its own, or for a variant never played its base's (same map and opening,
+the learner writes both) — stacked into one batch, the features (`features.context_features`: one actor and
+three twin-critic passes over all states) and one model pass. An id with no context at all (nor its base)
+gets `prior` (0.5, the history baseline's rule for an unplayed scenario); how many did is in `last_counts`.
 """
 
 from __future__ import annotations
@@ -90,7 +90,7 @@ class CapabilityPredictor:
         if have:
             ctx = [inputs.contexts[sid] for sid in have]
             states = np.stack([np.asarray(c["states"], np.float32) for c in ctx])  # type: ignore[index]
-            mask = np.stack([np.asarray(c["mask"], bool) for c in ctx])  # type: ignore[index]
+            mask = np.stack([np.asarray(c["mask"], np.bool_) for c in ctx])  # type: ignore[index]
             if states.shape[1] != self.ckpt.model.cfg.context_length:
                 raise PredictorError(f"contexts have {states.shape[1]} states, the model takes "
                                      f"{self.ckpt.model.cfg.context_length}")  # fmt: skip

@@ -84,11 +84,15 @@ class ScenarioSet:
         return [s.id for s in self.scenarios]
 
 
-def build_scenarios(n_base: int, n_adv: int, seed: int, generator: str | Path,
-                    progress: Callable[[int, int], None] | None = None) -> ScenarioSet:  # fmt: skip
-    """`n_base` training-split scenarios (a seeded draw) and solvable variants of up to `n_adv` of them."""
-    from alignadv.generator.generate import generate
-    from alignadv.generator.train import load_model
+VariantMaker = Callable[[list[Scenario]], list[AdversarialVariant | None]]
+"""Scenarios -> one solvable variant each, or None (the generator's, supplied by the caller: this layer does
+not import the generator)."""
+
+
+def build_scenarios(n_base: int, n_adv: int, seed: int, make_variants: VariantMaker,
+                    meta: dict[str, Any] | None = None) -> ScenarioSet:  # fmt: skip
+    """`n_base` training-split scenarios (a seeded draw) and solvable variants of up to `n_adv` of them, asked of
+    `make_variants` 32 bases at a time in a seeded order."""
     from alignadv.scenario.synth.default_set import synth_split, synth_split_ids
     from alignadv.scenario.types import apply_variant
 
@@ -96,31 +100,20 @@ def build_scenarios(n_base: int, n_adv: int, seed: int, generator: str | Path,
     rng = np.random.default_rng(seed)
     chosen = {pool[i] for i in rng.choice(len(pool), size=min(n_base, len(pool)), replace=False)}
     bases = synth_split(480, 0, "train", only=chosen)  # only the drawn ones are synthesised
-    model = load_model(generator)
     variants: list[AdversarialVariant] = []
     picks = [bases[i] for i in rng.permutation(len(bases))]
     tried = 0
     for start in range(0, len(picks), 32):
         if len(variants) >= n_adv:
             break
-        batch = [s for s in picks[start : start + 32] if _has_adversary(s, model)]
-        tried += len(picks[start : start + 32])
-        for g in generate(batch, model, "solvable", id_prefix="ds"):
-            if g.variant is not None and len(variants) < n_adv:
-                variants.append(g.variant)
-        if progress is not None:
-            progress(len(variants), n_adv)
+        batch = picks[start : start + 32]
+        tried += len(batch)
+        variants += [v for v in make_variants(batch) if v is not None][: n_adv - len(variants)]
     by_id = {s.id: s for s in bases}
     adv = [apply_variant(by_id[v.base_id], v) for v in variants]
-    meta = {"n_base": len(bases), "n_adv": len(adv), "bases_tried_for_variants": tried, "seed": seed,
-            "generator": str(generator), "source": "synthesised default set, 480 seed 0 (train)"}  # fmt: skip
-    return ScenarioSet([*bases, *adv], np.array([False] * len(bases) + [True] * len(adv)), meta)
-
-
-def _has_adversary(s: Scenario, model: Any) -> bool:
-    from alignadv.generator.features import adversary_of
-
-    return adversary_of(s, model.fcfg) is not None
+    info = {"n_base": len(bases), "n_adv": len(adv), "bases_tried_for_variants": tried, "seed": seed,
+            "source": "synthesised default set, 480 seed 0 (train)", **(meta or {})}  # fmt: skip
+    return ScenarioSet([*bases, *adv], np.array([False] * len(bases) + [True] * len(adv)), info)
 
 
 def save_scenarios(sset: ScenarioSet, path: Path) -> None:
@@ -178,8 +171,10 @@ def pair_features(policy: Any, experts: Sequence[Any], prev: PolicyRollout) -> d
     avg_q = np.where(m, own.mean(-1), 0.0).sum(1) / m.sum(1)
     min_q = np.where(m, own.min(-1), np.inf).min(1)
     bc = -np.where(m, gap, 0.0).sum(1) / m.sum(1)
-    return {"a": feats.actions, "q": feats.q, "u": feats.u, "mask": m,
-            "bc_gap": bc.astype(np.float32), "avg_q": avg_q.astype(np.float32), "min_q": min_q.astype(np.float32)}  # fmt: skip
+    scores = {"bc_gap": bc, "avg_q": avg_q, "min_q": min_q}
+    return {"a": feats.actions, "q": feats.q, "u": feats.u, "mask": m} | {
+        k: v.astype(np.float32) for k, v in scores.items()
+    }
 
 
 def _save_npz(path: Path, **arrays: Any) -> None:

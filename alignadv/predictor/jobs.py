@@ -75,7 +75,7 @@ def run_table3(dataset: Path, out: Path, *, variants: Sequence[str] = tuple(VARI
                           "runs": len(ms)} for k in METRICS}  # fmt: skip
     doc = {
         "rows": rows, "labels": LABELS, "seeds": list(seeds), "split_seed": split_seed,
-        "pairs": {k: int(len(np.unique(v.pair))) for k, v in parts.items()},
+        "pairs": {k: len(np.unique(v.pair)) for k, v in parts.items()},
         "samples": {k: len(v.y) for k, v in parts.items()},
         "test_positive_rate": float(test.y.mean()),
         "config": base.__dict__, "train": tc.__dict__,
@@ -160,7 +160,9 @@ def run_fingerprint_study(dataset: Path, out: Path, *, folds: int = 5, seed: int
     y = np.array([r["success_rate"] for r in rows])
     pred = np.zeros_like(y)
     for tr, te in KFold(folds, shuffle=True, random_state=seed).split(f):
-        reg = make_pipeline(StandardScaler(), MLPRegressor(hidden_layer_sizes=(64, 32), alpha=1e-2, max_iter=3000, random_state=seed))
+        reg = make_pipeline(
+            StandardScaler(), MLPRegressor(hidden_layer_sizes=(64, 32), alpha=1e-2, max_iter=3000, random_state=seed)
+        )
         reg.fit(f[tr], y[tr])
         pred[te] = reg.predict(f[te])
     mae = float(np.abs(pred - y).mean())
@@ -171,10 +173,11 @@ def run_fingerprint_study(dataset: Path, out: Path, *, folds: int = 5, seed: int
     out.mkdir(parents=True, exist_ok=True)
     _plot_fingerprints(f[sel], [rows[i]["step"] for i in sel], run, out, seed)
     _plot_scatter(y, pred, mae, len(rows), out / "fingerprint_mae.png")
+    table = [{"run": r["run"], "step": r["step"], "success_rate": r["success_rate"], "predicted": float(p)}
+             for r, p in zip(rows, pred, strict=True)]  # fmt: skip
     doc = {"policies": len(rows), "runs": {r: sum(x["run"] == r for x in rows) for r in runs}, "folds": folds,
            "mae": mae, "mae_predict_mean": mean_baseline, "success_rate_range": [float(y.min()), float(y.max())],
-           "trajectory_run": run, "rows": [{"run": r["run"], "step": r["step"], "success_rate": r["success_rate"],
-                                            "predicted": float(p)} for r, p in zip(rows, pred, strict=True)]}  # fmt: skip
+           "trajectory_run": run, "rows": table}  # fmt: skip
     _write(out / "fingerprint.json", doc)
     return doc
 

@@ -48,7 +48,7 @@ METRICS = ("best_acc", "auc", "ap_neg", "ap_pos", "prec_top10_neg")
 
 @dataclass(frozen=True)
 class TrainConfig:
-    epochs: int = 30
+    epochs: int = 8
     batch_size: int = 256
     lr: float = 1e-3
     weight_decay: float = 1e-4
@@ -69,7 +69,7 @@ def metrics(y: NDArray[np.bool_], p: NDArray[np.floating]) -> dict[str, float]:
     tp = np.concatenate([[0], np.cumsum(ys)])
     tn = (~y).sum() - np.concatenate([[0], np.cumsum(~ys)])
     best_acc = float(((tp + tn) / len(y)).max())
-    k = max(1, int(round(0.1 * len(y))))
+    k = max(1, round(0.1 * len(y)))
     lowest = np.argsort(p, kind="stable")[:k]
     return {
         "best_acc": best_acc,
@@ -160,8 +160,11 @@ class CapabilityCheckpoint:
         return cls(model, Normaliser.from_state(doc["norm"]), dict(doc.get("meta", {})))
 
 
+History = list[dict[str, float]]
+
+
 def fit(train: Samples, val: Samples, cfg: PredictorConfig, tc: TrainConfig,
-        log: Callable[[dict[str, float]], None] | None = None) -> tuple[CapabilityCheckpoint, list[dict[str, float]]]:  # fmt: skip
+        log: Callable[[dict[str, float]], None] | None = None) -> tuple[CapabilityCheckpoint, History]:  # fmt: skip
     """Train C_ω on `train`, keep the epoch with the best AUC on `val`; returns it and the per-epoch history."""
     torch.manual_seed(tc.seed)
     rng = np.random.default_rng(tc.seed)

@@ -92,7 +92,12 @@ def main(
     every: Annotated[int, typer.Option(help="N_eval: env steps between re-weightings")] = 25_000,
     predictor: Annotated[str, typer.Option(help="predictor name at the server (history, static, ...)")] = "history",
     split: Annotated[str, typer.Option(help="library split to re-weight")] = "train",
-    policy: Annotated[str | None, typer.Option(help="policy bundle the predictor scores, or a learner run folder (its newest policies/step_N): the capability model")] = None,
+    policy: Annotated[
+        str | None,
+        typer.Option(
+            help="policy bundle the capability model scores, or a learner's run folder (its newest policies/step_N)"
+        ),
+    ] = None,
     redis_url: Annotated[str | None, typer.Option(envvar="REDIS_URL", help="the scenario library's Redis")] = None,
     prefix: Annotated[str, typer.Option(envvar="ALIGNADV_LIBRARY_PREFIX", help="library key prefix")] = DEFAULT_PREFIX,
     token: Annotated[str | None, typer.Option(envvar="ALIGNADV_API_TOKEN", help="bearer token")] = None,

@@ -29,8 +29,8 @@ def test_dataset_table3_sweep_and_fingerprints(tmp_path: Path) -> None:
     assert again["checkpoints_built"] == 0 and again["samples"] == 50
     other = run_cli(tmp_path, "predictor", "dataset", "--run", str(run), "--n-base", "9", "--out", str(ds))
     assert other.returncode != 0 and "was built with other settings (n_base 8 -> 9" in other.stderr
-    t3 = cli(tmp_path, "predictor", "table3", "--dataset", str(ds), "--variant", "full", "--variant", "mlp",
-             "--seeds", "0,1", "--epochs", "2", "--d-model", "16", "--heads", "2", "--out", str(tmp_path / "t3"))  # fmt: skip
+    t3 = cli(tmp_path, "predictor", "table3", "--dataset", str(ds), "--variant", "full", "--variant", "mlp", "--seeds",
+             "0,1", "--epochs", "2", "--d-model", "16", "--heads", "2", "--out", str(tmp_path / "t3"))  # fmt: skip
     assert set(t3["rows"]) == {"full", "mlp", "bc_gap", "avg_q", "min_q"}
     assert t3["rows"]["full"]["auc"]["runs"] == 2 and t3["rows"]["min_q"]["auc"]["runs"] == 1
     assert all(0.0 <= r[m]["mean"] <= 1.0 for r in t3["rows"].values() for m in r)

@@ -1,4 +1,5 @@
-"""The embedded redis-server (alignadv.curriculum.redis_server) started from relative paths, as `alignadv up --run-dir runs/x` does."""
+"""The embedded redis-server (alignadv.curriculum.redis_server) started from relative paths, as
+`alignadv up --run-dir runs/x` does."""
 
 from __future__ import annotations
 

@@ -8,8 +8,8 @@ from alignadv.predictor import PREDICTORS, PredictorError, PredictorInputs, make
 
 
 def test_registry_names_the_baselines_and_refuses_unknown_names() -> None:
-    assert {"history", "static"} <= set(PREDICTORS)
-    with pytest.raises(PredictorError, match=r"unknown predictor 'oracle' \(known: history, static"):
+    assert {"capability", "history", "static"} <= set(PREDICTORS)
+    with pytest.raises(PredictorError, match=r"unknown predictor 'oracle' \(known: capability, history, static"):
         make_predictor("oracle")
 
 

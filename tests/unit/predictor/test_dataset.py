@@ -14,10 +14,18 @@ from alignadv.predictor import PredictorInputs, make_predictor
 from alignadv.predictor.base import PredictorError
 from alignadv.predictor.capability import newest_policy
 from alignadv.predictor.dataset import (
-    LABEL_RC, Checkpoint, ScenarioSet, assemble, build_run, checkpoints, load_rollout, policy_table, rollout_path,
+    LABEL_RC,
+    Checkpoint,
+    ScenarioSet,
+    assemble,
+    build_run,
+    checkpoints,
+    load_rollout,
+    policy_table,
+    rollout_path,
 )  # fmt: skip
 from alignadv.predictor.features import context_features
-from alignadv.predictor.model import PredictorConfig, CapabilityModel
+from alignadv.predictor.model import CapabilityModel, PredictorConfig
 from alignadv.predictor.probes import ProbeSet
 from alignadv.predictor.train import CapabilityCheckpoint, Normaliser
 from alignadv.rl.bundle import PolicyBundle
@@ -85,13 +93,16 @@ def test_build_run_writes_labels_contexts_and_pairs_and_resumes(tmp_path: Path, 
 
 def _tiny_model(path: Path) -> Path:
     cfg = PredictorConfig(d_model=16, heads=2)
-    norm = Normaliser((np.zeros(298, np.float32), np.ones(298, np.float32)), (np.zeros(6, np.float32),
-                      np.full(6, 10.0, np.float32)), (np.zeros(24, np.float32), np.full(24, 10.0, np.float32)))  # fmt: skip
+    f = (np.zeros(298, np.float32), np.ones(298, np.float32))
+    q = (np.zeros(6, np.float32), np.full(6, 10.0, np.float32))
+    u = (np.zeros(24, np.float32), np.full(24, 10.0, np.float32))
+    norm = Normaliser(f, q, u)
     return CapabilityCheckpoint(CapabilityModel(cfg).eval(), norm).save(path)
 
 
-def test_capability_predictor_scores_contexts_and_gives_the_prior_without(tmp_path: Path, sset: ScenarioSet,
-                                                                          experts: list[PolicyBundle]) -> None:  # fmt: skip
+def test_capability_predictor_scores_contexts_and_gives_the_prior_without(
+    tmp_path: Path, sset: ScenarioSet, experts: list[PolicyBundle]
+) -> None:
     probes = ProbeSet.load(PROBES)
     build = list(build_run([Checkpoint("r", 1, BUNDLES[0])], sset, probes, experts, tmp_path))
     assert build

@@ -105,8 +105,9 @@ def test_capability_reads_contexts_and_a_variant_falls_back_to_its_base(
     monkeypatch.setenv("ALIGNADV_CAPABILITY_MODEL", str(_tiny_model(tmp_path / "m.pt")))
     rng = np.random.default_rng(0)
     t = 30
-    record = EpisodeRecord(scenario_id=scenes[0].id, base_id=scenes[0].id, metrics={}, ego_xy=np.zeros((t, 2), np.float32),
-                           ego_heading=np.zeros(t, np.float32), ttc=rng.uniform(0.5, 5, t).astype(np.float32),
+    record = EpisodeRecord(scenario_id=scenes[0].id, base_id=scenes[0].id, metrics={},
+                           ego_xy=np.zeros((t, 2), np.float32), ego_heading=np.zeros(t, np.float32),
+                           ttc=rng.uniform(0.5, 5, t).astype(np.float32),
                            obs=rng.uniform(-1, 1, (t, 112)).astype(np.float32))  # fmt: skip
     library.set_context(scenes[0].id, episode_context(record))
     body = {"predictor": "capability", "policy": str(BUNDLES[0].parent)}  # the run folder: its bundle/ is no step
