@@ -107,6 +107,9 @@ def dataset_command(
     probes: Annotated[Path, typer.Option(help="Probe states (alignadv predictor probes).")] = PROBES,
     generator: Annotated[Path, typer.Option(help="Generator checkpoint for the variants.")] = GENERATOR,
     out: Annotated[Path | None, typer.Option(help="Data set folder (default: runs/predictor/dataset).")] = None,
+    publish: Annotated[
+        bool, typer.Option("--publish", help="Also record its summary as results/predictor/dataset.json.")
+    ] = False,
     json_output: JsonFlag = False,
 ) -> None:
     """Build the offline data set of consecutive checkpoint pairs (resumes: finished checkpoints are kept)."""
@@ -165,6 +168,11 @@ def dataset_command(
              "probe_m": probe_set.m}  # fmt: skip
     doc = summary(assemble(target, sset), sset) | extra
     write_json(target / "dataset.json", doc)
+    if publish:
+        from alignadv.settings import REPO_ROOT
+
+        shown = target.resolve().relative_to(REPO_ROOT) if target.resolve().is_relative_to(REPO_ROOT) else target
+        write_json(resolve_path(RESULTS) / "dataset.json", doc | {"out": str(shown)})
     if json_output:
         print_json(doc)
         return
