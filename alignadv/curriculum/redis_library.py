@@ -241,6 +241,14 @@ class RedisLibrary:
             raise LibraryError(f"{base_id}: no such base scenario")
         return tuple(x.decode() for x in ids)
 
+    def variants_many(self, base_ids: tuple[str, ...] | list[str]) -> dict[str, tuple[str, ...]]:
+        """The live variant ids of many bases in one round trip (an unknown base has none)."""
+        pipe = self.client.pipeline(transaction=False)
+        for b in base_ids:
+            pipe.zrange(self._k("variants", b), 0, -1)
+        rows = self._call(pipe.execute) if base_ids else []
+        return {b: tuple(x.decode() for x in r) for b, r in zip(base_ids, rows, strict=True)}
+
     def ids(self, split: str) -> tuple[str, ...]:
         return tuple(x.decode() for x in self._run("ids", [split]))
 

@@ -51,7 +51,7 @@ class PredictorService:
             successes=self._successes(ids) if "history" in predictor.needs else {},
             static_scores=self._static_scores(ids) if "static_score" in predictor.needs else {},
             policy=self._policy(req) if "policy" in predictor.needs else None,
-            contexts=self._contexts(ids) if "context" in predictor.needs else {},
+            contexts=self._contexts(ids, req.split) if "context" in predictor.needs else {},
         )
         p_hat = predictor.predict(inputs)
         return PredictResponse(predictor=req.predictor, p_hat=p_hat, n=len(p_hat), seconds=time.perf_counter() - t0)
@@ -86,15 +86,17 @@ class PredictorService:
                 self._predictors[name] = make_predictor(name)
             return self._predictors[name]
 
-    def _contexts(self, ids: tuple[str, ...]) -> dict[str, Any]:
+    def _contexts(self, ids: tuple[str, ...], split: str) -> dict[str, Any]:
         many = getattr(self.library, "contexts_many", None)
         rows = dict(many(list(ids)) if many is not None else {sid: self.library.context(sid) for sid in ids})
-        missing = [sid for sid in ids if rows[sid] is None]
+        missing = {sid for sid in ids if rows[sid] is None}
         bases: dict[str, str] = {}
-        for sid in missing:
-            item = self.library.scenario(sid)
-            if isinstance(item, AdversarialVariant):
-                bases[sid] = item.base_id
+        if missing:
+            split_bases = self.library.bases(split)
+            per_base = getattr(self.library, "variants_many", None)
+            found_variants = per_base(list(split_bases)) if per_base is not None else {
+                b: self.library.variants(b) for b in split_bases}  # fmt: skip
+            bases = {v: b for b, vs in found_variants.items() for v in vs if v in missing}
         if bases:
             wanted = sorted(set(bases.values()))
             found = dict(many(wanted) if many is not None else {b: self.library.context(b) for b in wanted})
