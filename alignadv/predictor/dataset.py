@@ -218,7 +218,8 @@ def load_rollout(path: Path) -> PolicyRollout:
 @dataclass(frozen=True, eq=False)
 class Samples:
     """Every pair's samples stacked: f [N, 2M], a [N, L, 2], q [N, L, 6], u [N, 24], mask [N, L], y [N];
-    heuristic scores [N]; pair int32[N] (index into `pairs`), scenario int32[N], is_adv bool[N]."""
+    heuristic scores [N]; prev_y [N] (π_{i−1}'s own outcome in that scenario: a reference, not a model input);
+    pair int32[N] (index into `pairs`), scenario int32[N], is_adv bool[N]."""
 
     f: NDArray[np.float32]
     a: NDArray[np.float32]
@@ -229,27 +230,29 @@ class Samples:
     bc_gap: NDArray[np.float32]
     avg_q: NDArray[np.float32]
     min_q: NDArray[np.float32]
+    prev_y: NDArray[np.bool_]
     pair: NDArray[np.int32]
     scenario: NDArray[np.int32]
     is_adv: NDArray[np.bool_]
     pairs: list[dict[str, Any]]
 
     def take(self, idx: NDArray[np.int64]) -> Samples:
-        names = ("f", "a", "q", "u", "mask", "y", "bc_gap", "avg_q", "min_q", "pair", "scenario", "is_adv")
-        return Samples(**{n: getattr(self, n)[idx] for n in names}, pairs=self.pairs)
+        return Samples(**{n: getattr(self, n)[idx] for n in SAMPLE_FIELDS}, pairs=self.pairs)
+
+
+SAMPLE_FIELDS = ("f", "a", "q", "u", "mask", "y", "bc_gap", "avg_q", "min_q", "prev_y", "pair", "scenario", "is_adv")
 
 
 def assemble(out: Path, sset: ScenarioSet) -> Samples:
     """Stack the pairs of every run under `out/policies` (module docstring)."""
-    parts: dict[str, list[NDArray[Any]]] = {k: [] for k in ("f", "a", "q", "u", "mask", "y", "bc_gap", "avg_q",
-                                                            "min_q", "pair", "scenario", "is_adv")}  # fmt: skip
+    parts: dict[str, list[NDArray[Any]]] = {k: [] for k in SAMPLE_FIELDS}
     pairs: list[dict[str, Any]] = []
     s = len(sset.scenarios)
     for run in sorted(p for p in (out / "policies").iterdir() if p.is_dir()):
-        prev_step = None
+        prev_step, prev_y = None, None
         for path in sorted(run.glob("step_*.npz")):
             z = np.load(path)
-            if bool(z["has_pair"]):
+            if bool(z["has_pair"]) and prev_y is not None:
                 k = len(pairs)
                 pairs.append({"run": run.name, "step": int(z["step"]), "prev_step": prev_step,
                               "success_rate": float(z["y"].mean())})  # fmt: skip
@@ -257,10 +260,11 @@ def assemble(out: Path, sset: ScenarioSet) -> Samples:
                 for name in ("a", "q", "u", "mask", "bc_gap", "avg_q", "min_q"):
                     parts[name].append(z[f"pair_{name}"])
                 parts["y"].append(z["y"])
+                parts["prev_y"].append(prev_y)
                 parts["pair"].append(np.full(s, k, np.int32))
                 parts["scenario"].append(np.arange(s, dtype=np.int32))
                 parts["is_adv"].append(sset.is_adv)
-            prev_step = int(z["step"])
+            prev_step, prev_y = int(z["step"]), z["y"]
     if not pairs:
         raise PredictorError(f"{out} holds no checkpoint pairs yet (run the build first)")
     return Samples(**{k: np.concatenate(v) for k, v in parts.items()}, pairs=pairs)

@@ -53,6 +53,7 @@ def run_table3(dataset: Path, out: Path, *, variants: Sequence[str] = tuple(VARI
     cells: dict[str, list[dict[str, float]]] = {}
     for name in HEURISTICS:
         cells[name] = [metrics(test.y, getattr(test, name))]
+    reference = {"prev_outcome": metrics(test.y, test.prev_y.astype(np.float64))}  # not a model: what π_{i-1} did
     for name in variants:
         cfg = variant_config(name, base)
         for seed in seeds:
@@ -74,7 +75,7 @@ def run_table3(dataset: Path, out: Path, *, variants: Sequence[str] = tuple(VARI
         rows[name] = {k: {"mean": float(np.mean([m[k] for m in ms])), "std": float(np.std([m[k] for m in ms])),
                           "runs": len(ms)} for k in METRICS}  # fmt: skip
     doc = {
-        "rows": rows, "labels": LABELS, "seeds": list(seeds), "split_seed": split_seed,
+        "rows": rows, "labels": LABELS, "seeds": list(seeds), "split_seed": split_seed, "reference": reference,
         "pairs": {k: len(np.unique(v.pair)) for k, v in parts.items()},
         "samples": {k: len(v.y) for k, v in parts.items()},
         "test_positive_rate": float(test.y.mean()),

@@ -42,6 +42,7 @@ LABELS = {
     "bc_gap": "BC-Gap", "avg_q": "Avg-Q", "min_q": "Min-Q", "mlp": "MLP backbone", "lstm": "LSTM backbone",
     "no_actions": "w/o action sequence", "no_q_seq": "w/o Q sequence", "no_fingerprint": "w/o fingerprint",
     "no_q_stats": "w/o Q statistics", "expert_q": "expert Q only", "self_q": "self Q only", "full": "full model",
+    "prev_outcome": "π_{i−1}'s own outcome (reference)",
 }  # fmt: skip
 METRICS = ("best_acc", "auc", "ap_neg", "ap_pos", "prec_top10_neg")
 

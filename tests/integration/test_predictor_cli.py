@@ -35,6 +35,7 @@ def test_dataset_table3_sweep_and_fingerprints(tmp_path: Path) -> None:
     assert t3["rows"]["full"]["auc"]["runs"] == 2 and t3["rows"]["min_q"]["auc"]["runs"] == 1
     assert all(0.0 <= r[m]["mean"] <= 1.0 for r in t3["rows"].values() for m in r)
     assert t3["pairs"] == {"train": 3, "val": 1, "test": 1}
+    assert set(t3["reference"]["prev_outcome"]) == set(t3["rows"]["full"])
     for name in ("table3.json", "table3.md", "radar_ablations.png", "radar_baselines.png", "capability.pt"):
         assert (tmp_path / "t3" / name).is_file(), name
     cell = json.loads((tmp_path / "t3" / "cells" / "full_seed0.json").read_text())

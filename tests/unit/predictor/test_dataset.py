@@ -88,6 +88,7 @@ def test_build_run_writes_labels_contexts_and_pairs_and_resumes(tmp_path: Path, 
     assert len(s.pairs) == 2 and len(s.y) == 8
     assert s.is_adv.tolist() == [False, False, False, True] * 2
     assert [p["prev_step"] for p in s.pairs] == [1000, 2000]
+    assert np.array_equal(s.prev_y[:4], first.y) and np.array_equal(s.y[:4], second.y)
     assert len(policy_table(tmp_path)) == 3
 
 

@@ -42,7 +42,7 @@ def _samples(n_pairs: int = 12, per: int = 40, seed: int = 0) -> Samples:
     return Samples(
         f=rng.normal(size=(n, 298)).astype(np.float32), a=rng.uniform(-1, 1, (n, L, 2)).astype(np.float32), q=q, u=u,
         mask=np.ones((n, L), bool), y=y, bc_gap=np.zeros(n, np.float32), avg_q=q[:, :, :2].mean((1, 2)),
-        min_q=q[:, :, :2].min((1, 2)), pair=np.repeat(np.arange(n_pairs, dtype=np.int32), per),
+        min_q=q[:, :, :2].min((1, 2)), prev_y=y.copy(), pair=np.repeat(np.arange(n_pairs, dtype=np.int32), per),
         scenario=np.tile(np.arange(per, dtype=np.int32), n_pairs), is_adv=np.zeros(n, bool),
         pairs=[{"run": "r", "step": i} for i in range(n_pairs)],
     )  # fmt: skip
