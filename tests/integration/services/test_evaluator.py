@@ -144,7 +144,7 @@ def test_a_killed_workers_job_is_reclaimed_and_recorded_once(library: RedisLibra
 def test_a_slow_worker_finds_its_job_done_and_only_acknowledges(
     library: RedisLibrary, cases: Cases, spawn: Spawn, tmp_path: Path
 ) -> None:
-    slow = spawn("slow", "--debug-sleep-s", "3")
+    slow = spawn("slow", "--debug-sleep-s", "20")  # long enough that the fast worker starts and claims first under load
     pool = EvalPoolClient(library.client, prefix=library.prefix, timeout_s=30)
     s, c = cases[0][1], cases[1][1]
     job = pool.submit(s.id, c)
