@@ -153,17 +153,15 @@ def run_fingerprint_study(dataset: Path, out: Path, *, folds: int = 5, seed: int
     """The fingerprint figures and the fingerprint-only success regressor (module docstring)."""
     from sklearn.model_selection import KFold
     from sklearn.neural_network import MLPRegressor
-    from sklearn.pipeline import make_pipeline
-    from sklearn.preprocessing import StandardScaler
 
     rows = policy_table(dataset)
     f = np.stack([r["f"] for r in rows])
     y = np.array([r["success_rate"] for r in rows])
     pred = np.zeros_like(y)
     for tr, te in KFold(folds, shuffle=True, random_state=seed).split(f):
-        reg = make_pipeline(
-            StandardScaler(), MLPRegressor(hidden_layer_sizes=(64, 32), alpha=1e-2, max_iter=3000, random_state=seed)
-        )
+        # the fingerprint's actions are in [-1, 1] already; lbfgs (full batch) suits ~120 training policies (Adam
+        # on standardised inputs gave MAE 0.26, worse than predicting the mean)
+        reg = MLPRegressor(hidden_layer_sizes=(64, 32), alpha=1e-2, solver="lbfgs", max_iter=5000, random_state=seed)
         reg.fit(f[tr], y[tr])
         pred[te] = reg.predict(f[te])
     mae = float(np.abs(pred - y).mean())
