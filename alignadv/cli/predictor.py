@@ -212,6 +212,9 @@ def table3_command(
     dropout: Annotated[float, typer.Option(help="Dropout.", min=0.0, max=0.9)] = 0.1,
     split_seed: Annotated[int, typer.Option(help="Seed of the pair split.")] = 0,
     out: Annotated[Path | None, typer.Option(help="Output folder (default: runs/predictor/table3).")] = None,
+    report_only: Annotated[
+        bool, typer.Option("--report-only", help="Tabulate the finished cells only; train nothing.")
+    ] = False,
     publish: PublishOpt = False,
     json_output: JsonFlag = False,
 ) -> None:
@@ -233,7 +236,7 @@ def table3_command(
     log = None if json_output else (lambda line: err_console.print(line, highlight=False))
     tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr)
     doc = run_table3(_dataset_dir(dataset), target, variants=variant or tuple(VARIANTS), seeds=seed_list, base=base,
-                     tc=tc, split_seed=split_seed, log=log)  # fmt: skip
+                     tc=tc, split_seed=split_seed, log=log, train=not report_only)  # fmt: skip
     doc["out"] = str(target)
     if json_output:
         print_json(doc)

@@ -13,6 +13,7 @@ the pairwise cosine-distance heat map of one run's checkpoints and its t-SNE tra
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -20,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from alignadv.predictor.base import PredictorError
 from alignadv.predictor.dataset import SCENARIOS_FILE, Samples, assemble, load_scenarios, policy_table, split_pairs
 from alignadv.predictor.fingerprint import cosine_distances
 from alignadv.predictor.model import PredictorConfig
@@ -44,8 +46,8 @@ def split_samples(samples: Samples, split_seed: int) -> dict[str, Samples]:
 
 def run_table3(dataset: Path, out: Path, *, variants: Sequence[str] = tuple(VARIANTS), seeds: Sequence[int] = (0, 1, 2),
                base: PredictorConfig | None = None, tc: TrainConfig | None = None, split_seed: int = 0,
-               log: Callable[[str], None] | None = None) -> dict[str, Any]:  # fmt: skip
-    """Table 3 (module docstring); returns the table document."""
+               log: Callable[[str], None] | None = None, train: bool = True) -> dict[str, Any]:  # fmt: skip
+    """Table 3 (module docstring); returns the table document. `train=False` tabulates the cells there are."""
     base = base or PredictorConfig()
     tc = tc or TrainConfig()
     parts = split_samples(load_samples(dataset), split_seed)
@@ -59,7 +61,13 @@ def run_table3(dataset: Path, out: Path, *, variants: Sequence[str] = tuple(VARI
         for seed in seeds:
             cell = out / "cells" / f"{name}_seed{seed}.json"
             if cell.exists():
-                cells.setdefault(name, []).append(json.loads(cell.read_text())["test"])
+                done = json.loads(cell.read_text())
+                if done["meta"]["config"] != dataclasses.asdict(cfg):
+                    raise PredictorError(f"{cell} was trained with another model configuration; pass the same "
+                                         "sizes or a new --out")  # fmt: skip
+                cells.setdefault(name, []).append(done["test"])
+                continue
+            if not train:
                 continue
             ckpt, history = fit(parts["train"], parts["val"], cfg, TrainConfig(**{**tc.__dict__, "seed": seed}))
             m = metrics(test.y, ckpt.predict(test.f, test.a, test.q, test.u, test.mask))

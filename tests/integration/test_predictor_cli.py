@@ -38,6 +38,13 @@ def test_dataset_table3_sweep_and_fingerprints(tmp_path: Path) -> None:
     assert set(t3["reference"]["prev_outcome"]) == set(t3["rows"]["full"])
     for name in ("table3.json", "table3.md", "radar_ablations.png", "radar_baselines.png", "capability.pt"):
         assert (tmp_path / "t3" / name).is_file(), name
+    sizes = ("--d-model", "16", "--heads", "2")
+    only = cli(tmp_path, "predictor", "table3", "--dataset", str(ds), "--variant", "full", "--variant", "lstm", "--seeds",
+               "0,1", *sizes, "--report-only", "--out", str(tmp_path / "t3"))  # fmt: skip
+    assert "lstm" not in only["rows"] and only["rows"]["full"]["auc"] == t3["rows"]["full"]["auc"]
+    other = run_cli(tmp_path, "predictor", "table3", "--dataset", str(ds), "--variant", "full", "--report-only",
+                    "--out", str(tmp_path / "t3"))  # fmt: skip
+    assert other.returncode != 0 and "was trained with another model configuration" in other.stderr
     cell = json.loads((tmp_path / "t3" / "cells" / "full_seed0.json").read_text())
     assert len(cell["history"]) == 2 and set(cell["test"]) == set(t3["rows"]["full"])
     sw = cli(tmp_path, "predictor", "sweep", "--dataset", str(ds), "--d-model", "8,16", "--dropout", "0.1",
