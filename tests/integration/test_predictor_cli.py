@@ -39,8 +39,8 @@ def test_dataset_table3_sweep_and_fingerprints(tmp_path: Path) -> None:
     for name in ("table3.json", "table3.md", "radar_ablations.png", "radar_baselines.png", "capability.pt"):
         assert (tmp_path / "t3" / name).is_file(), name
     sizes = ("--d-model", "16", "--heads", "2")
-    only = cli(tmp_path, "predictor", "table3", "--dataset", str(ds), "--variant", "full", "--variant", "lstm", "--seeds",
-               "0,1", *sizes, "--report-only", "--out", str(tmp_path / "t3"))  # fmt: skip
+    only = cli(tmp_path, "predictor", "table3", "--dataset", str(ds), "--variant", "full", "--variant", "lstm",
+               "--seeds", "0,1", *sizes, "--report-only", "--out", str(tmp_path / "t3"))  # fmt: skip
     assert "lstm" not in only["rows"] and only["rows"]["full"]["auc"] == t3["rows"]["full"]["auc"]
     other = run_cli(tmp_path, "predictor", "table3", "--dataset", str(ds), "--variant", "full", "--report-only",
                     "--out", str(tmp_path / "t3"))  # fmt: skip
