@@ -85,8 +85,8 @@ class ScenarioSet:
 
 
 VariantMaker = Callable[[list[Scenario]], list[AdversarialVariant | None]]
-"""Scenarios -> one solvable variant each, or None (the generator's, supplied by the caller: this layer does
-not import the generator)."""
+"""Scenarios -> the solvable variants it could make of them (None where no candidate was allowed; scenarios
+without an adversary may be skipped). The generator's, supplied by the caller: this layer does not import it."""
 
 
 def build_scenarios(n_base: int, n_adv: int, seed: int, make_variants: VariantMaker,
