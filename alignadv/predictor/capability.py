@@ -75,7 +75,7 @@ class CapabilityPredictor:
         self.last_counts: dict[str, float] = {}
 
     def fingerprint_of(self, policy: Any) -> np.ndarray:
-        key = str(getattr(policy, "source", "")) or str(id(policy))
+        key = f"{getattr(policy, 'source', '')}#{id(policy)}"  # a reloaded bundle (new weights, same folder) is new
         if key not in self._fingerprints:
             self._fingerprints = {key: fingerprint(policy, self.probes)}  # one policy version at a time
         return self._fingerprints[key]
