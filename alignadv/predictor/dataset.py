@@ -306,6 +306,8 @@ def summary(samples: Samples, sset: ScenarioSet) -> dict[str, Any]:
 
 
 def write_json(path: Path, doc: Any) -> None:
+    """Write `doc` as JSON atomically (beside, then renamed), creating the folder."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(doc, indent=2, default=float) + "\n")
     tmp.replace(path)

@@ -22,7 +22,15 @@ from typing import Any
 import numpy as np
 
 from alignadv.predictor.base import PredictorError
-from alignadv.predictor.dataset import SCENARIOS_FILE, Samples, assemble, load_scenarios, policy_table, split_pairs
+from alignadv.predictor.dataset import (
+    SCENARIOS_FILE,
+    Samples,
+    assemble,
+    load_scenarios,
+    policy_table,
+    split_pairs,
+    write_json,
+)  # fmt: skip
 from alignadv.predictor.fingerprint import cosine_distances
 from alignadv.predictor.model import PredictorConfig
 from alignadv.predictor.train import HEURISTICS, LABELS, METRICS, VARIANTS, TrainConfig, fit, metrics, variant_config
@@ -30,13 +38,6 @@ from alignadv.predictor.train import HEURISTICS, LABELS, METRICS, VARIANTS, Trai
 
 def load_samples(dataset: Path) -> Samples:
     return assemble(dataset, load_scenarios(dataset / SCENARIOS_FILE))
-
-
-def _write(path: Path, doc: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(doc, indent=2, default=float) + "\n")
-    tmp.replace(path)
 
 
 def split_samples(samples: Samples, split_seed: int) -> dict[str, Samples]:
@@ -71,7 +72,7 @@ def run_table3(dataset: Path, out: Path, *, variants: Sequence[str] = tuple(VARI
                 continue
             ckpt, history = fit(parts["train"], parts["val"], cfg, TrainConfig(**{**tc.__dict__, "seed": seed}))
             m = metrics(test.y, ckpt.predict(test.f, test.a, test.q, test.u, test.mask))
-            _write(cell, {"variant": name, "seed": seed, "test": m, "history": history, "meta": ckpt.meta})
+            write_json(cell, {"variant": name, "seed": seed, "test": m, "history": history, "meta": ckpt.meta})
             if name == "full" and seed == seeds[0]:
                 ckpt.meta |= {"dataset": str(dataset), "split_seed": split_seed, "test": m}
                 ckpt.save(out / "capability.pt")
@@ -89,7 +90,7 @@ def run_table3(dataset: Path, out: Path, *, variants: Sequence[str] = tuple(VARI
         "test_positive_rate": float(test.y.mean()),
         "config": base.__dict__, "train": tc.__dict__,
     }  # fmt: skip
-    _write(out / "table3.json", doc)
+    write_json(out / "table3.json", doc)
     (out / "table3.md").write_text(table3_markdown(doc))
     radar(doc, [n for n in ("full", "no_actions", "no_q_seq", "no_fingerprint", "no_q_stats", "expert_q", "self_q")
                 if n in rows], out / "radar_ablations.png", "Feature ablations")  # fmt: skip
@@ -117,7 +118,7 @@ def run_sweep(dataset: Path, out: Path, *, d_models: Sequence[int], dropouts: Se
                 log(f"d_model {d}, dropout {p}: val AUC {rows[-1]['val_auc']:.4f} (epoch {rows[-1]['best_epoch']})")
     best = max(rows, key=lambda r: r["val_auc"])
     doc = {"rows": rows, "chosen": best, "split_seed": split_seed, "train": tc.__dict__}
-    _write(out / "sweep.json", doc)
+    write_json(out / "sweep.json", doc)
     return doc
 
 
@@ -185,7 +186,7 @@ def run_fingerprint_study(dataset: Path, out: Path, *, folds: int = 5, seed: int
     doc = {"policies": len(rows), "runs": {r: sum(x["run"] == r for x in rows) for r in runs}, "folds": folds,
            "mae": mae, "mae_predict_mean": mean_baseline, "success_rate_range": [float(y.min()), float(y.max())],
            "trajectory_run": run, "rows": table}  # fmt: skip
-    _write(out / "fingerprint.json", doc)
+    write_json(out / "fingerprint.json", doc)
     return doc
 
 
